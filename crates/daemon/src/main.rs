@@ -1,0 +1,2 @@
+//! `platformd`: see the crate docs in `lib.rs`.
+fn main() {}
