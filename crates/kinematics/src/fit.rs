@@ -110,7 +110,7 @@ impl FitReport {
 
     fn write_factor(&self, f: &mut fmt::Formatter<'_>, name: &str, fit: &FactorFit) -> fmt::Result {
         write!(f, "{name} factor {:.6} ({}", fit.factor, fit.mode)?;
-        if fit.binding.is_some() || fit.mode == "scale" || fit.mode == "auto" {
+        if matches!(fit.mode, "auto" | "scale" | "saturate") {
             write!(f, ", margin {} %", self.margin * 100.0)?;
         }
         write!(f, ")")?;

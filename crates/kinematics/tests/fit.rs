@@ -326,6 +326,11 @@ fn saturate_clips_the_angle_with_consistent_derivatives() {
     .expect("fits");
     assert_eq!(plan.rotation_factor(), 1.0);
     assert!(plan.report().rotation.clipped);
+    let text = plan.report().to_string();
+    assert!(
+        text.contains("Rotation factor 1.000000 (saturate, margin 10 %); targets are clipped to the travel during the run"),
+        "{text}"
+    );
     let clip = 13.5f64.to_radians();
     let mut clipped = 0;
     for ship in &run {
