@@ -1,1 +1,16 @@
-//! The platformd daemon: profile to motion on the platform on a fixed-rate tick.
+//! The `platformd` daemon and its offline commands: it turns a sea-state profile into motion on
+//! the 4-axis platform.
+//!
+//! # Overview
+//!
+//! [`profile::Profile`] loads and validates a profile; [`run_plan::RunPlan`] plans it once (wave
+//! components from `wave`, the scale fit from `kinematics`, against the [`platform::Platform`]
+//! whose axes come from `stepper`). `platformd plan` prints the plan, `platformd synth` writes
+//! its time series as CSV. Errors in input files are [`input::InputError`]s, which name the file,
+//! line, column and key and end the process with exit status 2.
+
+pub mod input;
+pub mod platform;
+pub mod profile;
+pub mod run_plan;
+pub mod synth_cmd;

@@ -1,2 +1,136 @@
-//! `platformd`: see the crate docs in `lib.rs`.
-fn main() {}
+//! `platformd`: the ship-motion platform daemon and its offline commands.
+
+use anyhow::Context;
+use clap::{Parser, Subcommand, ValueEnum};
+use platformd::input::{EXIT_BAD_INPUT, InputError};
+use platformd::platform::Platform;
+use platformd::profile::Profile;
+use platformd::run_plan::RunPlan;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "platformd",
+    version,
+    about = "Reproduces a ship's motion in wind and waves on a 4-axis stepper platform"
+)]
+#[command(args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Plan a profile and print its components, sea statistics and scale fit.
+    Plan {
+        /// Sea-state profile (TOML).
+        #[arg(long)]
+        profile: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Json)]
+        format: Format,
+    },
+    /// Write the planned motion as CSV, one row per sample from t = 0.
+    Synth {
+        /// Sea-state profile (TOML).
+        #[arg(long)]
+        profile: PathBuf,
+        /// Length of the series, s.
+        #[arg(long)]
+        duration_s: f64,
+        /// Sample rate, Hz.
+        #[arg(long)]
+        rate_hz: f64,
+        /// Output file (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum Format {
+    Json,
+    Text,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            if let Some(input) = e.downcast_ref::<InputError>() {
+                eprintln!("error: {input}");
+                return ExitCode::from(EXIT_BAD_INPUT as u8);
+            }
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn plan(profile: &std::path::Path) -> anyhow::Result<RunPlan> {
+    let profile = Profile::load(profile)?;
+    Ok(RunPlan::new(profile, Platform::builtin())?)
+}
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        None => {
+            use clap::CommandFactory;
+            Cli::command().print_help()?;
+            Ok(ExitCode::from(EXIT_BAD_INPUT as u8))
+        }
+        Some(Command::Plan { profile, format }) => {
+            let plan = plan(&profile)?;
+            match format {
+                Format::Json => println!("{}", serde_json::to_string_pretty(&plan.to_json())?),
+                Format::Text => print!("{}", plan.to_text()),
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(Command::Synth {
+            profile,
+            duration_s,
+            rate_hz,
+            out,
+        }) => {
+            if !(duration_s.is_finite() && duration_s >= 0.0) {
+                return Err(InputError::file(
+                    &profile,
+                    format!("--duration-s {duration_s} is out of range: allowed 0 <= duration"),
+                )
+                .into());
+            }
+            if !(rate_hz.is_finite() && rate_hz > 0.0) {
+                return Err(InputError::file(
+                    &profile,
+                    format!("--rate-hz {rate_hz} is out of range: allowed 0 < rate"),
+                )
+                .into());
+            }
+            let plan = plan(&profile)?;
+            match out {
+                None => {
+                    let stdout = std::io::stdout();
+                    let mut w = std::io::BufWriter::new(stdout.lock());
+                    platformd::synth_cmd::write_csv(&plan, duration_s, rate_hz, &mut w)?;
+                }
+                Some(path) => {
+                    // Write next to the target and rename, so a failed run leaves no file that
+                    // looks complete.
+                    let tmp = path.with_extension("csv.partial");
+                    let f = std::fs::File::create(&tmp)
+                        .with_context(|| format!("cannot create {}", tmp.display()))?;
+                    let mut w = std::io::BufWriter::new(f);
+                    platformd::synth_cmd::write_csv(&plan, duration_s, rate_hz, &mut w)?;
+                    drop(w);
+                    std::fs::rename(&tmp, &path)
+                        .with_context(|| format!("cannot write {}", path.display()))?;
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}

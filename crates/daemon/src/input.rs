@@ -1,0 +1,117 @@
+//! Errors in the user's input files: every one names the file, line, column and key, and maps
+//! to exit status 2.
+
+use std::fmt;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+/// Exit status of a run refused for bad input (a profile, a config, a command-line value).
+pub const EXIT_BAD_INPUT: i32 = 2;
+
+/// A problem in an input file, located.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputError {
+    /// The file.
+    pub file: PathBuf,
+    /// 1-based line and column of the offending value, when the file has one.
+    pub line_col: Option<(usize, usize)>,
+    /// Dotted key path (`ship.roll.damping`), when the problem is about one key.
+    pub key: Option<String>,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl InputError {
+    /// An error at byte span `span` of `text`.
+    pub fn at(
+        file: &Path,
+        text: &str,
+        span: Option<Range<usize>>,
+        key: Option<&str>,
+        message: impl Into<String>,
+    ) -> Self {
+        InputError {
+            file: file.to_path_buf(),
+            line_col: span.map(|s| line_col(text, s.start)),
+            key: key.map(str::to_owned),
+            message: message.into(),
+        }
+    }
+
+    /// An error about a file as a whole (it cannot be read).
+    pub fn file(file: &Path, message: impl Into<String>) -> Self {
+        InputError {
+            file: file.to_path_buf(),
+            line_col: None,
+            key: None,
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some((l, c)) = self.line_col {
+            write!(f, ":{l}:{c}")?;
+        }
+        f.write_str(": ")?;
+        if let Some(k) = &self.key {
+            write!(f, "{k}: ")?;
+        }
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// 1-based line and column (in characters) of byte offset `at` in `text`.
+pub fn line_col(text: &str, at: usize) -> (usize, usize) {
+    let at = at.min(text.len());
+    let before = &text[..text.floor_char_boundary(at)];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+/// Turns a TOML parse or type error into an [`InputError`], keeping toml's own message (which
+/// names the expected values) and naming the key found at the error's position.
+pub fn from_toml(file: &Path, text: &str, e: &toml::de::Error) -> InputError {
+    let key = e.span().and_then(|s| key_at(text, s.start));
+    InputError::at(
+        file,
+        text,
+        e.span(),
+        key.as_deref(),
+        e.message().trim().to_owned(),
+    )
+}
+
+/// The dotted key whose line holds byte offset `at`: the last `[table]` header above it plus the
+/// bare key before `=` on that line (good for the plain layout profiles use).
+pub fn key_at(text: &str, at: usize) -> Option<String> {
+    let at = text.floor_char_boundary(at.min(text.len()));
+    let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[at..].find('\n').map_or(text.len(), |i| at + i);
+    let line = &text[line_start..line_end];
+    let table = text[..line_start].lines().rev().find_map(|l| {
+        let t = l.trim();
+        (t.starts_with('[') && !t.starts_with("[["))
+            .then(|| t.trim_matches(|c| c == '[' || c == ']').trim().to_owned())
+    });
+    let t = line.trim();
+    let bare = if t.starts_with('[') {
+        None
+    } else {
+        t.split('=')
+            .next()
+            .map(str::trim)
+            .filter(|k| !k.is_empty() && !k.starts_with('#'))
+    };
+    match (table, bare) {
+        (Some(t), Some(k)) => Some(format!("{t}.{k}")),
+        (None, Some(k)) => Some(k.to_owned()),
+        (Some(t), None) => Some(t),
+        (None, None) => None,
+    }
+}

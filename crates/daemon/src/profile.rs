@@ -1,0 +1,657 @@
+//! The sea-state profile, version 1: TOML with unit-carrying keys, parsed with serde
+//! (`deny_unknown_fields`) and validated into the model's and the kinematics' plain configs.
+//! Every error names the file, line, column, key and the allowed values.
+
+use crate::input::{InputError, from_toml};
+use kinematics::{KinematicsMode, Mount, RotationMode, ScaleConfig, Translation};
+use serde::Deserialize;
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+use wave::{
+    Band, DOF_COUNT, Dof, DofModel, Encounter, Excitation, ModelConfig, ModelError, Param,
+    PhaseMode, Response, Spectrum,
+};
+
+/// Seed used when a profile gives none.
+pub const DEFAULT_SEED: u64 = 1;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawProfile {
+    version: Option<Spanned<i64>>,
+    name: Option<String>,
+    seed: Option<Spanned<i64>>,
+    sea: Spanned<RawSea>,
+    ship: Spanned<RawShip>,
+    mount: Option<RawMount>,
+    scale: Option<RawScale>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+enum SpectrumKind {
+    Paper,
+    PiersonMoskowitz,
+    Jonswap,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(rename_all = "kebab-case")]
+enum RawPhases {
+    Shared,
+    Independent,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(rename_all = "kebab-case")]
+enum RawEncounter {
+    Paper,
+    Exact,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(rename_all = "kebab-case")]
+enum RawExcitation {
+    Elevation,
+    Slope,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(rename_all = "kebab-case")]
+enum RawKinematics {
+    Exact,
+    Paper,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(rename_all = "kebab-case")]
+enum RawRotation {
+    Exact,
+    Scale,
+    Saturate,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSea {
+    wind_speed_mps: Option<Spanned<f64>>,
+    wind_grade: Option<Spanned<i64>>,
+    spectrum: Option<SpectrumKind>,
+    hs_m: Option<Spanned<f64>>,
+    tp_s: Option<Spanned<f64>>,
+    gamma: Option<Spanned<f64>>,
+    omega_min_rad_s: Option<Spanned<f64>>,
+    omega_max_rad_s: Option<Spanned<f64>>,
+    d_omega_rad_s: Option<Spanned<f64>>,
+    jitter: Option<bool>,
+    phases: Option<RawPhases>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawShip {
+    speed_kmh: Option<Spanned<f64>>,
+    speed_mps: Option<Spanned<f64>>,
+    speed_grade: Option<Spanned<i64>>,
+    heading_deg: Option<Spanned<f64>>,
+    encounter: Option<RawEncounter>,
+    surge: Option<RawDof>,
+    sway: Option<RawDof>,
+    heave: Option<RawDof>,
+    roll: Option<RawDof>,
+    pitch: Option<RawDof>,
+    yaw: Option<RawDof>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDof {
+    natural_period_s: Option<Spanned<f64>>,
+    damping: Option<Spanned<f64>>,
+    correction: Option<Spanned<f64>>,
+    excitation: Option<RawExcitation>,
+    enabled: Option<bool>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMount {
+    x_m: Option<Spanned<f64>>,
+    y_m: Option<Spanned<f64>>,
+    z_m: Option<Spanned<f64>>,
+    link_bearing_deg: Option<Spanned<f64>>,
+    kinematics: Option<RawKinematics>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScale {
+    translation: Option<Spanned<toml::Value>>,
+    margin: Option<Spanned<f64>>,
+    rotation: Option<RawRotation>,
+}
+
+/// Band defaults: the paper's worked example (0.05-0.40 rad/s in bins of 0.01).
+pub const DEFAULT_BAND: Band = Band {
+    omega_min_rad_s: 0.05,
+    omega_max_rad_s: 0.40,
+    d_omega_rad_s: 0.01,
+    jitter: false,
+};
+
+/// Default terminal mount: 10 m forward of and 5 m above the centre of gravity, link to the bow.
+pub const DEFAULT_MOUNT: Mount = Mount {
+    x_m: 10.0,
+    y_m: 0.0,
+    z_m: 5.0,
+    link_bearing_rad: 0.0,
+    mode: KinematicsMode::Exact,
+};
+
+/// A loaded, validated profile.
+#[derive(Debug, Clone)]
+pub struct Profile {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// Its text, verbatim (logged so a run can be reproduced).
+    pub text: String,
+    /// `name`, or the file stem.
+    pub name: String,
+    /// The model configuration, SI units.
+    pub model: ModelConfig,
+    /// The wind speed U the spectrum uses, m/s (None for JONSWAP).
+    pub wind_speed_mps: Option<f64>,
+    /// Terminal mount and kinematics mode.
+    pub mount: Mount,
+    /// Scaling into the platform's travel.
+    pub scale: ScaleConfig,
+    spans: HashMap<String, Range<usize>>,
+}
+
+impl Profile {
+    /// Reads and validates the profile at `path`.
+    pub fn load(path: &Path) -> Result<Profile, InputError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::file(path, format!("cannot read the profile: {e}")))?;
+        Profile::parse(path, &text)
+    }
+
+    /// Validates profile `text` (as if read from `path`).
+    pub fn parse(path: &Path, text: &str) -> Result<Profile, InputError> {
+        let raw: RawProfile = toml::from_str(text).map_err(|e| from_toml(path, text, &e))?;
+        let mut b = Builder {
+            path,
+            text,
+            spans: HashMap::new(),
+        };
+        b.build(raw)
+    }
+
+    /// Locates a model error at the key it is about.
+    pub fn model_error(&self, e: &ModelError) -> InputError {
+        let key = e.param().map(|p| self.key_of(p));
+        let span = key.as_ref().and_then(|k| self.spans.get(k).cloned());
+        let message = match &key {
+            Some(k) if span.is_none() => format!("{e} (the value is {k}'s default)"),
+            _ => e.to_string(),
+        };
+        InputError::at(&self.path, &self.text, span, key.as_deref(), message)
+    }
+
+    /// Locates a kinematics error at the `[mount]` or `[scale]` key it is about.
+    pub fn kinematics_error(&self, e: &kinematics::Error, key: &str) -> InputError {
+        InputError::at(
+            &self.path,
+            &self.text,
+            self.spans.get(key).cloned(),
+            Some(key),
+            e.to_string(),
+        )
+    }
+
+    /// Byte span of a dotted key's value in the file, if the file sets it.
+    pub fn span_of(&self, key: &str) -> Option<Range<usize>> {
+        self.spans.get(key).cloned()
+    }
+
+    fn key_of(&self, p: Param) -> String {
+        let given = |keys: &[&str]| {
+            keys.iter()
+                .find(|k| self.spans.contains_key(**k))
+                .copied()
+                .unwrap_or(keys[0])
+                .to_owned()
+        };
+        match p {
+            Param::WindSpeed | Param::WindGrade => given(&["sea.wind_speed_mps", "sea.wind_grade"]),
+            Param::ShipSpeed | Param::SpeedGrade => {
+                given(&["ship.speed_kmh", "ship.speed_mps", "ship.speed_grade"])
+            }
+            Param::Heading => "ship.heading_deg".into(),
+            Param::OmegaMin
+            | Param::OmegaMax
+            | Param::DOmega
+            | Param::SignificantHeight
+            | Param::PeakPeriod
+            | Param::PeakEnhancement => {
+                format!("sea.{p}")
+            }
+            Param::NaturalPeriod(_) | Param::Damping(_) | Param::Correction(_) => {
+                format!("ship.{p}")
+            }
+            _ => p.to_string(),
+        }
+    }
+}
+
+struct Builder<'a> {
+    path: &'a Path,
+    text: &'a str,
+    spans: HashMap<String, Range<usize>>,
+}
+
+impl Builder<'_> {
+    fn err(&self, span: Option<Range<usize>>, key: &str, message: impl Into<String>) -> InputError {
+        InputError::at(self.path, self.text, span, Some(key), message)
+    }
+
+    fn take<T: Copy>(&mut self, key: &str, v: &Option<Spanned<T>>) -> Option<T> {
+        v.as_ref().map(|s| {
+            self.spans.insert(key.to_owned(), s.span());
+            *s.get_ref()
+        })
+    }
+
+    fn finite(
+        &mut self,
+        key: &str,
+        v: &Option<Spanned<f64>>,
+        default: f64,
+    ) -> Result<f64, InputError> {
+        match self.take(key, v) {
+            None => Ok(default),
+            Some(x) if x.is_finite() => Ok(x),
+            Some(x) => Err(self.err(
+                self.spans.get(key).cloned(),
+                key,
+                format!("{x} is not a finite number"),
+            )),
+        }
+    }
+
+    fn build(&mut self, raw: RawProfile) -> Result<Profile, InputError> {
+        if let Some(v) = &raw.version
+            && *v.get_ref() != 1
+        {
+            return Err(self.err(
+                Some(v.span()),
+                "version",
+                format!("version {} is not supported: allowed 1", v.get_ref()),
+            ));
+        }
+        let seed = match &raw.seed {
+            None => DEFAULT_SEED,
+            Some(s) => u64::try_from(*s.get_ref()).map_err(|_| {
+                self.err(
+                    Some(s.span()),
+                    "seed",
+                    format!("{} is out of range: allowed 0..=2^63-1", s.get_ref()),
+                )
+            })?,
+        };
+        let sea_span = raw.sea.span();
+        let sea = raw.sea.into_inner();
+        let kind = sea.spectrum.unwrap_or(SpectrumKind::Paper);
+        let wind = self.take("sea.wind_speed_mps", &sea.wind_speed_mps);
+        let grade = self.take("sea.wind_grade", &sea.wind_grade);
+        let wind_speed_mps = match (kind, wind, grade) {
+            (SpectrumKind::Jonswap, None, None) => None,
+            (_, Some(u), None) => Some(u),
+            (_, None, Some(g)) => Some(wave::grades::wind_speed_of_grade_mps(g).map_err(|e| {
+                self.err(
+                    self.spans.get("sea.wind_grade").cloned(),
+                    "sea.wind_grade",
+                    e.to_string(),
+                )
+            })?),
+            (_, Some(_), Some(_)) => {
+                return Err(self.err(
+                    self.spans.get("sea.wind_grade").cloned(),
+                    "sea",
+                    "give exactly one of wind_speed_mps and wind_grade, not both",
+                ));
+            }
+            (_, None, None) => {
+                return Err(self.err(
+                    Some(sea_span),
+                    "sea",
+                    "give exactly one of wind_speed_mps (m/s) or wind_grade (1..=12)",
+                ));
+            }
+        };
+        if kind == SpectrumKind::Jonswap && wind_speed_mps.is_some() {
+            return Err(self.err(
+                self.spans
+                    .get("sea.wind_speed_mps")
+                    .or(self.spans.get("sea.wind_grade"))
+                    .cloned(),
+                "sea",
+                "spectrum = \"jonswap\" takes hs_m, tp_s and gamma, not a wind speed",
+            ));
+        }
+        let spectrum = match kind {
+            SpectrumKind::Paper => Spectrum::Paper {
+                wind_speed_mps: wind_speed_mps.unwrap_or_default(),
+            },
+            SpectrumKind::PiersonMoskowitz => Spectrum::PiersonMoskowitz {
+                wind_speed_mps: wind_speed_mps.unwrap_or_default(),
+            },
+            SpectrumKind::Jonswap => {
+                let need = |b: &mut Self,
+                            key: &str,
+                            v: &Option<Spanned<f64>>|
+                 -> Result<f64, InputError> {
+                    b.take(key, v).ok_or_else(|| {
+                        b.err(
+                            Some(sea_span.clone()),
+                            key,
+                            "is required with spectrum = \"jonswap\"",
+                        )
+                    })
+                };
+                let hs_m = need(self, "sea.hs_m", &sea.hs_m)?;
+                let tp_s = need(self, "sea.tp_s", &sea.tp_s)?;
+                let gamma = self.finite("sea.gamma", &sea.gamma, 3.3)?;
+                Spectrum::Jonswap { hs_m, tp_s, gamma }
+            }
+        };
+        if kind != SpectrumKind::Jonswap {
+            for (key, v) in [
+                ("sea.hs_m", &sea.hs_m),
+                ("sea.tp_s", &sea.tp_s),
+                ("sea.gamma", &sea.gamma),
+            ] {
+                if let Some(v) = v {
+                    return Err(self.err(
+                        Some(v.span()),
+                        key,
+                        "applies only with spectrum = \"jonswap\"",
+                    ));
+                }
+            }
+        }
+        let band = Band {
+            omega_min_rad_s: self.finite(
+                "sea.omega_min_rad_s",
+                &sea.omega_min_rad_s,
+                DEFAULT_BAND.omega_min_rad_s,
+            )?,
+            omega_max_rad_s: self.finite(
+                "sea.omega_max_rad_s",
+                &sea.omega_max_rad_s,
+                DEFAULT_BAND.omega_max_rad_s,
+            )?,
+            d_omega_rad_s: self.finite(
+                "sea.d_omega_rad_s",
+                &sea.d_omega_rad_s,
+                DEFAULT_BAND.d_omega_rad_s,
+            )?,
+            jitter: sea.jitter.unwrap_or(false),
+        };
+
+        let ship_span = raw.ship.span();
+        let ship = raw.ship.into_inner();
+        let kmh = self.take("ship.speed_kmh", &ship.speed_kmh);
+        let mps = self.take("ship.speed_mps", &ship.speed_mps);
+        let sg = self.take("ship.speed_grade", &ship.speed_grade);
+        let ship_speed_mps = match (kmh, mps, sg) {
+            (Some(v), None, None) => wave::grades::kmh_to_mps(v),
+            (None, Some(v), None) => v,
+            (None, None, Some(g)) => wave::grades::ship_speed_of_grade_mps(g).map_err(|e| {
+                self.err(
+                    self.spans.get("ship.speed_grade").cloned(),
+                    "ship.speed_grade",
+                    e.to_string(),
+                )
+            })?,
+            _ => {
+                return Err(self.err(
+                    Some(ship_span),
+                    "ship",
+                    "give exactly one of speed_kmh, speed_mps or speed_grade (1..=5)",
+                ));
+            }
+        };
+        let heading_rad = self
+            .finite("ship.heading_deg", &ship.heading_deg, 0.0)?
+            .to_radians();
+        let mut dofs = Dof::ALL.map(DofModel::default_for);
+        let raw_dofs = [
+            &ship.surge,
+            &ship.sway,
+            &ship.heave,
+            &ship.roll,
+            &ship.pitch,
+            &ship.yaw,
+        ];
+        for (i, raw) in raw_dofs.into_iter().enumerate() {
+            let Some(r) = raw else { continue };
+            let name = Dof::ALL[i].name();
+            let d = &mut dofs[i];
+            d.response = Response {
+                natural_period_s: self.finite(
+                    &format!("ship.{name}.natural_period_s"),
+                    &r.natural_period_s,
+                    d.response.natural_period_s,
+                )?,
+                damping: self.finite(
+                    &format!("ship.{name}.damping"),
+                    &r.damping,
+                    d.response.damping,
+                )?,
+                correction: self.finite(
+                    &format!("ship.{name}.correction"),
+                    &r.correction,
+                    d.response.correction,
+                )?,
+            };
+            if let Some(x) = r.excitation {
+                d.excitation = match x {
+                    RawExcitation::Elevation => Excitation::Elevation,
+                    RawExcitation::Slope => Excitation::Slope,
+                };
+            }
+            d.enabled = r.enabled.unwrap_or(true);
+        }
+        debug_assert_eq!(dofs.len(), DOF_COUNT);
+        let model = ModelConfig {
+            seed,
+            spectrum,
+            band,
+            phases: match sea.phases.unwrap_or(RawPhases::Shared) {
+                RawPhases::Shared => PhaseMode::Shared,
+                RawPhases::Independent => PhaseMode::Independent,
+            },
+            ship_speed_mps,
+            heading_rad,
+            encounter: match ship.encounter.unwrap_or(RawEncounter::Paper) {
+                RawEncounter::Paper => Encounter::Paper,
+                RawEncounter::Exact => Encounter::Exact,
+            },
+            dofs,
+        };
+
+        let mount = match &raw.mount {
+            None => DEFAULT_MOUNT,
+            Some(m) => Mount {
+                x_m: self.finite("mount.x_m", &m.x_m, DEFAULT_MOUNT.x_m)?,
+                y_m: self.finite("mount.y_m", &m.y_m, DEFAULT_MOUNT.y_m)?,
+                z_m: self.finite("mount.z_m", &m.z_m, DEFAULT_MOUNT.z_m)?,
+                link_bearing_rad: self
+                    .finite("mount.link_bearing_deg", &m.link_bearing_deg, 0.0)?
+                    .to_radians(),
+                mode: match m.kinematics.unwrap_or(RawKinematics::Exact) {
+                    RawKinematics::Exact => KinematicsMode::Exact,
+                    RawKinematics::Paper => KinematicsMode::Paper,
+                },
+            },
+        };
+        let defaults = ScaleConfig::default();
+        let scale = match &raw.scale {
+            None => defaults,
+            Some(s) => {
+                let translation = match &s.translation {
+                    None => defaults.translation,
+                    Some(v) => {
+                        self.spans.insert("scale.translation".into(), v.span());
+                        match v.get_ref() {
+                            toml::Value::String(a) if a == "auto" => Translation::Auto,
+                            toml::Value::Float(f) if f.is_finite() && *f > 0.0 => {
+                                Translation::Fixed(*f)
+                            }
+                            toml::Value::Integer(i) if *i > 0 => Translation::Fixed(*i as f64),
+                            other => {
+                                return Err(self.err(Some(v.span()), "scale.translation", format!("{other} is not allowed: give \"auto\" or a factor > 0 (lab metres per sea metre)")));
+                            }
+                        }
+                    }
+                };
+                let margin = self.finite("scale.margin", &s.margin, defaults.margin)?;
+                if !(0.0..1.0).contains(&margin) {
+                    return Err(self.err(
+                        self.spans.get("scale.margin").cloned(),
+                        "scale.margin",
+                        format!("{margin} is out of range: allowed 0 <= margin < 1"),
+                    ));
+                }
+                let rotation = match s.rotation.unwrap_or(RawRotation::Exact) {
+                    RawRotation::Exact => RotationMode::Exact,
+                    RawRotation::Scale => RotationMode::Scale,
+                    RawRotation::Saturate => RotationMode::Saturate,
+                };
+                ScaleConfig {
+                    translation,
+                    margin,
+                    rotation,
+                }
+            }
+        };
+
+        let name = raw.name.unwrap_or_else(|| {
+            self.path
+                .file_stem()
+                .map_or("profile".into(), |s| s.to_string_lossy().into_owned())
+        });
+        let profile = Profile {
+            path: self.path.to_path_buf(),
+            text: self.text.to_owned(),
+            name,
+            model,
+            wind_speed_mps,
+            mount,
+            scale,
+            spans: std::mem::take(&mut self.spans),
+        };
+        // Model parameters are range-checked by the model itself; locate its verdict here so
+        // that a loaded profile is always one that plans.
+        wave::Components::plan(&profile.model).map_err(|e| profile.model_error(&e))?;
+        Ok(profile)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Profile, InputError> {
+        Profile::parse(Path::new("t.toml"), text)
+    }
+
+    const MINIMAL: &str = "[sea]\nwind_speed_mps = 15\n[ship]\nspeed_mps = 30\n";
+
+    #[test]
+    fn minimal_profile_uses_documented_defaults() {
+        let p = parse(MINIMAL).expect("valid");
+        assert_eq!(p.name, "t");
+        assert_eq!(p.model.seed, DEFAULT_SEED);
+        assert_eq!(p.model.band, DEFAULT_BAND);
+        assert_eq!(p.model.dofs[3], DofModel::default_for(Dof::Roll));
+        assert_eq!(p.mount, DEFAULT_MOUNT);
+    }
+
+    #[test]
+    fn out_of_range_value_is_located() {
+        let e = parse(
+            "[sea]\nwind_speed_mps = 15\n[ship]\nspeed_mps = 30\n[ship.roll]\ndamping = -0.1\n",
+        )
+        .expect_err("bad");
+        assert_eq!(e.line_col, Some((6, 11)));
+        assert_eq!(e.key.as_deref(), Some("ship.roll.damping"));
+        assert!(e.message.contains("0 <= damping"), "{e}");
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_its_table() {
+        let e = parse("[sea]\nwind_speed_mps = 15\nwave_height = 2\n[ship]\nspeed_mps = 30\n")
+            .expect_err("bad");
+        assert_eq!(e.line_col.map(|l| l.0), Some(3));
+        assert!(e.to_string().contains("wave_height"), "{e}");
+        assert!(e.to_string().contains("sea.wave_height"), "{e}");
+    }
+
+    #[test]
+    fn enum_values_list_the_allowed_ones() {
+        let e = parse(
+            "[sea]\nwind_speed_mps = 15\nspectrum = \"bretschneider\"\n[ship]\nspeed_mps = 30\n",
+        )
+        .expect_err("bad");
+        assert!(
+            e.message.contains("paper") && e.message.contains("jonswap"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn exactly_one_wind_and_speed() {
+        assert!(
+            parse("[sea]\nwind_speed_mps = 15\nwind_grade = 3\n[ship]\nspeed_mps = 30\n").is_err()
+        );
+        assert!(parse("[sea]\n[ship]\nspeed_mps = 30\n").is_err());
+        assert!(parse("[sea]\nwind_grade = 5\n[ship]\nspeed_kmh = 30\nspeed_grade = 2\n").is_err());
+        let p = parse("[sea]\nwind_grade = 7\n[ship]\nspeed_grade = 4\n").expect("grades");
+        assert_eq!(p.wind_speed_mps, Some(15.5));
+        assert!((p.model.ship_speed_mps - 30.0 / 3.6).abs() < 1e-12);
+        let e = parse("[sea]\nwind_grade = 13\n[ship]\nspeed_grade = 4\n").expect_err("grade 13");
+        assert!(
+            e.message.contains("1..=12") && e.line_col == Some((2, 14)),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn singular_encounter_is_located_at_the_speed() {
+        let e = parse("[sea]\nwind_speed_mps = 15\n[ship]\nspeed_mps = 15\nheading_deg = 180\n")
+            .expect_err("singular");
+        assert_eq!(e.key.as_deref(), Some("ship.speed_mps"));
+        assert!(e.message.contains("singular"), "{e}");
+    }
+
+    #[test]
+    fn syntax_error_has_a_line() {
+        let e = parse("[sea\nwind_speed_mps = 15\n").expect_err("syntax");
+        assert_eq!(e.line_col.map(|l| l.0), Some(1));
+    }
+
+    #[test]
+    fn scale_translation_accepts_auto_or_a_factor() {
+        let p = parse(&format!(
+            "{MINIMAL}[scale]\ntranslation = 0.01\nrotation = \"saturate\"\n"
+        ))
+        .expect("ok");
+        assert_eq!(p.scale.translation, Translation::Fixed(0.01));
+        assert!(parse(&format!("{MINIMAL}[scale]\ntranslation = \"big\"\n")).is_err());
+        assert!(parse(&format!("{MINIMAL}[scale]\nmargin = 1.0\n")).is_err());
+    }
+}

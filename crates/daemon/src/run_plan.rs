@@ -1,0 +1,277 @@
+//! The plan of a run, made once at start: wave components, sea statistics, and the kinematics
+//! fit of the scale factors over the planned horizon. `platformd plan` prints it, `synth` and
+//! the daemon run from it, and the MCAP log carries it as an attachment.
+
+use crate::input::InputError;
+use crate::platform::Platform;
+use crate::profile::Profile;
+use serde_json::{Value, json};
+use std::f64::consts::PI;
+use wave::{Components, DOF_COUNT, Dof, ShipMotion, TickEvaluator};
+
+/// Horizon over which peaks are taken when the motion has no exact repeat period (jitter or
+/// `exact` encounter), s.
+pub const LONG_HORIZON_S: f64 = 3600.0;
+
+/// Samples per period of the fastest component when peaks are sampled: the sampled peak of a
+/// sinusoid is then within 1 - cos(pi / 40) = 0.3 % of the true one.
+pub const SAMPLES_PER_FASTEST_PERIOD: f64 = 40.0;
+
+/// Statistics of the sea state (wave-frequency domain spectrum S_b).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeaSummary {
+    /// Mean wind speed U, m/s, when the spectrum uses one.
+    pub wind_speed_mps: Option<f64>,
+    /// Full-band zeroth moment m0, m^2.
+    pub m0_full_m2: f64,
+    /// m0 of the sampled band [w_min, w_max] (numeric), m^2.
+    pub m0_band_m2: f64,
+    /// Significant wave height 4 sqrt(m0_full), m.
+    pub hs_m: f64,
+    /// Spectral peak, rad/s.
+    pub peak_rad_s: f64,
+}
+
+impl SeaSummary {
+    /// Fraction of the full-band energy that the sampled band captures.
+    pub fn band_energy_fraction(&self) -> f64 {
+        self.m0_band_m2 / self.m0_full_m2
+    }
+}
+
+/// RMS and sampled peak of one DOF over the horizon.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DofStats {
+    /// sqrt(sum c_k^2 / 2), m or rad.
+    pub rms: f64,
+    /// Largest |Y| seen over the horizon, m or rad.
+    pub peak: f64,
+}
+
+/// Everything planned for a run.
+#[derive(Debug, Clone)]
+pub struct RunPlan {
+    /// The profile it was planned from.
+    pub profile: Profile,
+    /// The platform it was fitted to.
+    pub platform: Platform,
+    /// Wave and DOF components.
+    pub components: Components,
+    /// Sea statistics.
+    pub sea: SeaSummary,
+    /// Per-DOF statistics, indexed by [`Dof::index`].
+    pub dof_stats: [DofStats; DOF_COUNT],
+    /// The scale fit and the per-tick map.
+    pub kinematics: kinematics::Plan,
+    /// Horizon the peaks were taken over, s, and its sample step, s.
+    pub horizon_s: f64,
+    /// Sample step of the horizon, s.
+    pub horizon_step_s: f64,
+}
+
+impl RunPlan {
+    /// Plans `profile` on `platform`. Errors are located in the profile (exit status 2).
+    pub fn new(profile: Profile, platform: Platform) -> Result<RunPlan, InputError> {
+        let components =
+            wave::Components::plan(&profile.model).map_err(|e| profile.model_error(&e))?;
+        let spectrum = profile.model.spectrum;
+        let band = profile.model.band;
+        let m0_full_m2 = spectrum.m0_full();
+        let m0_band_m2 = spectrum
+            .moments_numeric(band.omega_min_rad_s, band.omega_max_rad_s)
+            .m0;
+        let sea = SeaSummary {
+            wind_speed_mps: profile.wind_speed_mps,
+            m0_full_m2,
+            m0_band_m2,
+            hs_m: 4.0 * m0_full_m2.sqrt(),
+            peak_rad_s: spectrum.peak_rad_s(),
+        };
+        let horizon_s = components.repeat_period_s().unwrap_or(LONG_HORIZON_S);
+        let w_max = components.max_run_frequency_rad_s().max(1e-6);
+        let step = (2.0 * PI / w_max / SAMPLES_PER_FASTEST_PERIOD).min(horizon_s / 1000.0);
+        let samples = (horizon_s / step).ceil() as usize + 1;
+        let mut eval =
+            TickEvaluator::new(&components, 0.0, step, wave::eval::DEFAULT_REANCHOR_TICKS);
+        let run: Vec<ShipMotion> = (0..samples).map(|_| eval.step().ship).collect();
+        let mut dof_stats = [DofStats::default(); DOF_COUNT];
+        for (i, s) in dof_stats.iter_mut().enumerate() {
+            s.rms = components.variance(1 + i).sqrt();
+            s.peak = run.iter().map(|m| m.position[i].abs()).fold(0.0, f64::max);
+        }
+        let mapper = kinematics::Mapper::new(profile.mount)
+            .map_err(|e| profile.kinematics_error(&e, "mount"))?;
+        let kinematics = kinematics::fit(&mapper, &platform.limits(), &profile.scale, &run)
+            .map_err(|e| {
+                let key = match e {
+                    kinematics::Error::AngleOverLimit { .. } => "scale.rotation",
+                    _ => "scale.translation",
+                };
+                profile.kinematics_error(&e, key)
+            })?;
+        Ok(RunPlan {
+            profile,
+            platform,
+            components,
+            sea,
+            dof_stats,
+            kinematics,
+            horizon_s,
+            horizon_step_s: step,
+        })
+    }
+
+    /// The plan as JSON (the `platformd plan` output and the log's plan attachment): seed, sea,
+    /// bin frequencies, wave and per-DOF components, and the scale fit.
+    pub fn to_json(&self) -> Value {
+        let c = &self.components;
+        let mut dof = serde_json::Map::new();
+        for d in Dof::ALL {
+            let x = &c.dofs[d.index()];
+            dof.insert(
+                d.name().into(),
+                json!({
+                    "enabled": x.model.enabled,
+                    "unit": d.unit(),
+                    "natural_period_s": x.model.response.natural_period_s,
+                    "damping": x.model.response.damping,
+                    "correction": x.model.response.correction,
+                    "excitation": format!("{:?}", x.model.excitation).to_lowercase(),
+                    "rms": self.dof_stats[d.index()].rms,
+                    "peak": self.dof_stats[d.index()].peak,
+                    "omega_rad_s": c.omega_run_rad_s,
+                    "amplitude": x.series.amplitude,
+                    "phase_rad": x.series.phase_rad,
+                    "h_abs": x.h_abs,
+                    "h_phase_rad": x.h_phase_rad,
+                    "s_c": x.s_c,
+                }),
+            );
+        }
+        let cfg = &self.profile.model;
+        json!({
+            "profile": self.profile.name,
+            "seed": cfg.seed,
+            "version": env!("CARGO_PKG_VERSION"),
+            "sea": {
+                "spectrum": format!("{:?}", cfg.spectrum),
+                "wind_speed_mps": self.sea.wind_speed_mps,
+                "hs_m": self.sea.hs_m,
+                "m0_band_m2": self.sea.m0_band_m2,
+                "m0_full_m2": self.sea.m0_full_m2,
+                "band_energy_fraction": self.sea.band_energy_fraction(),
+                "peak_rad_s": self.sea.peak_rad_s,
+                "omega_min_rad_s": cfg.band.omega_min_rad_s,
+                "omega_max_rad_s": cfg.band.omega_max_rad_s,
+                "d_omega_rad_s": cfg.band.d_omega_rad_s,
+                "jitter": cfg.band.jitter,
+                "phases": format!("{:?}", cfg.phases).to_lowercase(),
+            },
+            "ship": {
+                "speed_mps": cfg.ship_speed_mps,
+                "heading_rad": cfg.heading_rad,
+                "encounter": format!("{:?}", cfg.encounter).to_lowercase(),
+            },
+            "omega_rad_s": c.omega_rad_s,
+            "wave": {
+                "s_b": c.s_b,
+                "s_B": c.s_encounter,
+                "omega_rad_s": c.omega_run_rad_s,
+                "amplitude_m": c.wave.amplitude,
+                "phase_rad": c.wave.phase_rad,
+            },
+            "dof": dof,
+            "mount": {
+                "x_m": self.profile.mount.x_m,
+                "y_m": self.profile.mount.y_m,
+                "z_m": self.profile.mount.z_m,
+                "link_bearing_rad": self.profile.mount.link_bearing_rad,
+                "kinematics": self.profile.mount.mode.name(),
+            },
+            "scale": self.scale_json(),
+        })
+    }
+
+    fn scale_json(&self) -> Value {
+        let r = self.kinematics.report();
+        let mut axes = serde_json::Map::new();
+        for a in &r.axes {
+            axes.insert(
+                a.axis.name().into(),
+                serde_json::to_value(a).unwrap_or(Value::Null),
+            );
+        }
+        json!({
+            "translation": r.translation.factor,
+            "mode": r.translation.mode,
+            "margin": r.margin,
+            "rotation": r.rotation.factor,
+            "rotation_mode": r.rotation.mode,
+            "binding": r.translation.binding.map(|b| format!("{} {}", b.axis.name(), b.quantity.name())),
+            "decided_by": r.to_string(),
+            "horizon_s": self.horizon_s,
+            "horizon_step_s": self.horizon_step_s,
+            "samples": r.samples,
+            "axes": axes,
+        })
+    }
+
+    /// The readable summary a person wants first.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let cfg = &self.profile.model;
+        let _ = writeln!(s, "profile {} (seed {})", self.profile.name, cfg.seed);
+        if let Some(u) = self.sea.wind_speed_mps {
+            let _ = write!(s, "wind {u:.2} m/s, ");
+        }
+        let _ = writeln!(
+            s,
+            "Hs {:.3} m, spectral peak {:.4} rad/s ({:.2} s)",
+            self.sea.hs_m,
+            self.sea.peak_rad_s,
+            2.0 * PI / self.sea.peak_rad_s
+        );
+        let _ = writeln!(
+            s,
+            "band {:.3}-{:.3} rad/s, {} bins of {:.4} rad/s: {:.1} % of the sea's energy",
+            cfg.band.omega_min_rad_s,
+            cfg.band.omega_max_rad_s,
+            self.components.len(),
+            cfg.band.d_omega_rad_s,
+            100.0 * self.sea.band_energy_fraction()
+        );
+        let _ = writeln!(
+            s,
+            "ship {:.2} m/s ({:.1} km/h), heading {:.1} deg, encounter {:?}",
+            cfg.ship_speed_mps,
+            cfg.ship_speed_mps * 3.6,
+            cfg.heading_rad.to_degrees(),
+            cfg.encounter
+        );
+        let _ = writeln!(
+            s,
+            "{:<6} {:>12} {:>12}   (over {:.0} s)",
+            "dof", "rms", "peak", self.horizon_s
+        );
+        for d in Dof::ALL {
+            let st = self.dof_stats[d.index()];
+            let (k, unit) = if d.is_angular() {
+                (180.0 / PI, "deg")
+            } else {
+                (1.0, "m")
+            };
+            let _ = writeln!(
+                s,
+                "{:<6} {:>8.4} {:<3} {:>8.4} {:<3}",
+                d.name(),
+                st.rms * k,
+                unit,
+                st.peak * k,
+                unit
+            );
+        }
+        let _ = writeln!(s, "scale: {}", self.kinematics.report());
+        s
+    }
+}
