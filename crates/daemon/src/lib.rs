@@ -10,6 +10,7 @@
 //! line, column and key and end the process with exit status 2.
 
 pub mod input;
+pub mod offline;
 pub mod platform;
 pub mod profile;
 pub mod run_plan;

@@ -47,6 +47,12 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Reproduce the paper's figures from the model: PNG + CSV each, and figures.md.
+    Figures(platformd::offline::FiguresArgs),
+    /// Sweep wind and ship speed grades: amplitudes, scale factor, and whether the platform can run it.
+    Sweep(platformd::offline::SweepArgs),
+    /// Report on a logged run: plots of target, command and feedback, spectra, jitter, report.md.
+    Report(platformd::offline::ReportArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -131,6 +137,15 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 }
             }
             Ok(ExitCode::SUCCESS)
+        }
+        Some(Command::Figures(args)) => {
+            platformd::offline::figures::run(&args).map(|()| ExitCode::SUCCESS)
+        }
+        Some(Command::Sweep(args)) => {
+            platformd::offline::sweep::run(&args).map(|()| ExitCode::SUCCESS)
+        }
+        Some(Command::Report(args)) => {
+            platformd::offline::report::run(&args).map(|()| ExitCode::SUCCESS)
         }
     }
 }
