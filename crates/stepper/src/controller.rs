@@ -1,0 +1,469 @@
+//! The host side of the protocol: [`Controller`], a client of one two-axis controller over a
+//! [`Transport`], with retransmission within the call and fault detection.
+//!
+//! Every call sends one command with a fresh sequence number and waits for the reply that echoes
+//! it. A missing reply (no line within [`LinkConfig::reply_timeout`]), a corrupt reply (bad CRC,
+//! garbage) or an `ER 01` (the controller saw a corrupt command) triggers a retransmission of the
+//! same line with the same sequence number, up to [`LinkConfig::retries`] times; all commands are
+//! idempotent, so a duplicate is harmless. Replies with another sequence number (late replies to
+//! an earlier attempt) are counted and discarded. A call that exhausts its retries fails with
+//! [`ControllerError::NoReply`]; [`LinkConfig::fault_after`] such calls in a row put the link in
+//! the fault state ([`ControllerError::Fault`]) until [`Controller::clear_fault`]. A disconnect
+//! ([`crate::transport::TransportError::Disconnected`]) is reported at once and is permanent.
+
+use std::time::{Duration, Instant};
+
+use crate::axis::Axis;
+use crate::protocol::{
+    Assembled, AxisMove, AxisSlot, Command, DecodeError, ErrorCode, Feedback, Identity,
+    LineAssembler, MAX_LINE, Reply, WireTravel, decode_reply, encode_command,
+};
+use crate::transport::{Transport, TransportError};
+
+/// Timing of the link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinkConfig {
+    /// How long to wait for the reply to one attempt.
+    pub reply_timeout: Duration,
+    /// Retransmissions per call after the first attempt.
+    pub retries: u32,
+    /// Consecutive failed calls that make a fault.
+    pub fault_after: u32,
+}
+
+impl Default for LinkConfig {
+    /// 20 ms per attempt, 2 retries, fault after 3 failed calls in a row.
+    fn default() -> Self {
+        Self {
+            reply_timeout: Duration::from_millis(20),
+            retries: 2,
+            fault_after: 3,
+        }
+    }
+}
+
+impl LinkConfig {
+    /// Timing for one call per tick of `tick_period`: the attempts share the tick, so
+    /// `reply_timeout = tick_period / (retries + 1)`.
+    pub fn for_tick(tick_period: Duration, retries: u32, fault_after: u32) -> Self {
+        Self {
+            reply_timeout: tick_period / (retries + 1),
+            retries,
+            fault_after,
+        }
+    }
+}
+
+/// Counters of the link since construction.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LinkStats {
+    /// Calls made (commands with a fresh sequence number).
+    pub calls: u64,
+    /// Lines sent, retransmissions included.
+    pub lines_sent: u64,
+    /// Retransmissions.
+    pub retransmits: u64,
+    /// Attempts that timed out.
+    pub timeouts: u64,
+    /// Replies rejected as corrupt (CRC, framing, garbage) or `ER 01`.
+    pub corrupt_replies: u64,
+    /// Replies with another sequence number, discarded.
+    pub stale_replies: u64,
+    /// Numbered errors received.
+    pub device_errors: u64,
+    /// Calls that exhausted their retries.
+    pub failed_calls: u64,
+    /// Current run of failed calls.
+    pub consecutive_failed_calls: u32,
+}
+
+/// State of the link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkState {
+    /// Working.
+    Up,
+    /// Too many failed calls in a row; cleared by [`Controller::clear_fault`].
+    Faulted,
+    /// The transport reported a disconnect.
+    Disconnected,
+}
+
+/// Errors of a controller call.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ControllerError {
+    /// The port is gone (unplugged, peer closed).
+    #[error("controller disconnected: {detail}")]
+    Disconnected {
+        /// What the OS said.
+        detail: String,
+    },
+    /// No valid reply after all attempts of this call.
+    #[error("no valid reply after {attempts} attempts")]
+    NoReply {
+        /// Attempts made.
+        attempts: u32,
+    },
+    /// The link is in the fault state after a run of failed calls.
+    #[error("controller link fault after {consecutive_failed_calls} failed calls in a row")]
+    Fault {
+        /// Length of the run.
+        consecutive_failed_calls: u32,
+    },
+    /// The controller answered with a numbered error.
+    #[error("controller error {code:?} (ER {number:02}) on axis {axis}")]
+    Device {
+        /// The error.
+        code: ErrorCode,
+        /// Its number.
+        number: u8,
+        /// Axis 1 or 2, or 0.
+        axis: u8,
+    },
+    /// A valid reply of the wrong kind for the command.
+    #[error("unexpected reply {reply:?} to {command}")]
+    UnexpectedReply {
+        /// The command's mnemonic.
+        command: &'static str,
+        /// What came back.
+        reply: Reply,
+    },
+    /// A value does not fit the protocol (e.g. a position beyond i32).
+    #[error("value out of protocol range: {what} = {value}")]
+    OutOfRange {
+        /// Which value.
+        what: &'static str,
+        /// The value.
+        value: i64,
+    },
+    /// Another transport error.
+    #[error(transparent)]
+    Transport(TransportError),
+}
+
+/// A client of one two-axis controller.
+#[derive(Debug)]
+pub struct Controller<T: Transport> {
+    transport: T,
+    config: LinkConfig,
+    seq: u8,
+    asm: LineAssembler,
+    stats: LinkStats,
+    state: LinkState,
+}
+
+enum Attempt {
+    Done(Reply),
+    Retry,
+}
+
+impl<T: Transport> Controller<T> {
+    /// A client on `transport` with `config` timing.
+    pub fn new(transport: T, config: LinkConfig) -> Self {
+        Self {
+            transport,
+            config,
+            seq: 0,
+            asm: LineAssembler::new(),
+            stats: LinkStats::default(),
+            state: LinkState::Up,
+        }
+    }
+
+    /// Link counters.
+    pub fn stats(&self) -> &LinkStats {
+        &self.stats
+    }
+
+    /// Link state.
+    pub fn state(&self) -> LinkState {
+        self.state
+    }
+
+    /// The timing in use.
+    pub fn config(&self) -> &LinkConfig {
+        &self.config
+    }
+
+    /// Changes the timing.
+    pub fn set_config(&mut self, config: LinkConfig) {
+        self.config = config;
+    }
+
+    /// The transport.
+    pub fn transport_mut(&mut self) -> &mut T {
+        &mut self.transport
+    }
+
+    /// Leaves the fault state (not a disconnect) and resets the failure run.
+    pub fn clear_fault(&mut self) {
+        if self.state == LinkState::Faulted {
+            self.state = LinkState::Up;
+        }
+        self.stats.consecutive_failed_calls = 0;
+        self.asm.clear();
+    }
+
+    /// `ID`: the controller's identity.
+    pub fn identify(&mut self) -> Result<Identity, ControllerError> {
+        match self.call(&Command::Identify)? {
+            Reply::Identity(id) => Ok(id),
+            reply => Err(ControllerError::UnexpectedReply {
+                command: "ID",
+                reply,
+            }),
+        }
+    }
+
+    /// `CF`: configures one axis's soft travel and rate limit.
+    pub fn configure_axis(
+        &mut self,
+        axis: AxisSlot,
+        travel: WireTravel,
+        max_rate_usteps_per_s: u32,
+    ) -> Result<(), ControllerError> {
+        self.expect_ok(
+            &Command::ConfigureAxis {
+                axis,
+                travel,
+                max_rate_usteps_per_s,
+            },
+            "CF",
+        )
+    }
+
+    /// `CF` from an axis definition: its travel (continuous or not) and speed limit.
+    pub fn configure_from(&mut self, slot: AxisSlot, axis: &Axis) -> Result<(), ControllerError> {
+        let travel = match (axis.travel_min_usteps(), axis.travel_max_usteps()) {
+            (Some(lo), Some(hi)) => WireTravel::Limited {
+                min_usteps: to_i32("travel min", lo)?,
+                max_usteps: to_i32("travel max", hi)?,
+            },
+            _ => WireTravel::Continuous,
+        };
+        self.configure_axis(slot, travel, axis.max_rate_usteps_per_s())
+    }
+
+    /// `MV`: both axes' absolute targets and rates for this tick; returns the positions and
+    /// status the controller had when the frame arrived (before the new targets took effect).
+    pub fn move_to(&mut self, moves: [AxisMove; 2]) -> Result<Feedback, ControllerError> {
+        self.expect_position(&Command::MoveTo(moves), "MV")
+    }
+
+    /// `MV` from planner outputs (positions as i64, checked to fit i32).
+    pub fn move_to_usteps(
+        &mut self,
+        targets_usteps: [i64; 2],
+        rates_usteps_per_s: [u32; 2],
+    ) -> Result<Feedback, ControllerError> {
+        let mut moves = [AxisMove::default(); 2];
+        for i in 0..2 {
+            moves[i] = AxisMove {
+                target_usteps: to_i32("target", targets_usteps[i])?,
+                rate_usteps_per_s: rates_usteps_per_s[i],
+            };
+        }
+        self.move_to(moves)
+    }
+
+    /// `QP`: positions and status.
+    pub fn query(&mut self) -> Result<Feedback, ControllerError> {
+        self.expect_position(&Command::Query, "QP")
+    }
+
+    /// `ST`: stop both axes where they are.
+    pub fn stop(&mut self) -> Result<(), ControllerError> {
+        self.expect_ok(&Command::Stop, "ST")
+    }
+
+    /// `ES`: emergency stop (latched until [`Controller::enable`]`(true)`).
+    pub fn estop(&mut self) -> Result<(), ControllerError> {
+        self.expect_ok(&Command::EmergencyStop, "ES")
+    }
+
+    /// `HM`: start homing `axis` toward its lower switch at `rate_usteps_per_s`; poll
+    /// [`Controller::query`] for [`crate::protocol::AxisStatus::HOMED`].
+    pub fn home(&mut self, axis: AxisSlot, rate_usteps_per_s: u32) -> Result<(), ControllerError> {
+        self.expect_ok(
+            &Command::Home {
+                axis,
+                rate_usteps_per_s,
+            },
+            "HM",
+        )
+    }
+
+    /// `EN`: enable or disable both drivers.
+    pub fn enable(&mut self, on: bool) -> Result<(), ControllerError> {
+        self.expect_ok(&Command::Enable(on), "EN")
+    }
+
+    fn expect_ok(&mut self, cmd: &Command, name: &'static str) -> Result<(), ControllerError> {
+        match self.call(cmd)? {
+            Reply::Ok => Ok(()),
+            reply => Err(ControllerError::UnexpectedReply {
+                command: name,
+                reply,
+            }),
+        }
+    }
+
+    fn expect_position(
+        &mut self,
+        cmd: &Command,
+        name: &'static str,
+    ) -> Result<Feedback, ControllerError> {
+        match self.call(cmd)? {
+            Reply::Position(fb) => Ok(fb),
+            reply => Err(ControllerError::UnexpectedReply {
+                command: name,
+                reply,
+            }),
+        }
+    }
+
+    /// Sends `cmd` and returns its reply, retransmitting within the call (module docs).
+    pub fn call(&mut self, cmd: &Command) -> Result<Reply, ControllerError> {
+        match self.state {
+            LinkState::Up => {}
+            LinkState::Faulted => {
+                return Err(ControllerError::Fault {
+                    consecutive_failed_calls: self.stats.consecutive_failed_calls,
+                });
+            }
+            LinkState::Disconnected => {
+                return Err(ControllerError::Disconnected {
+                    detail: "link already disconnected".into(),
+                });
+            }
+        }
+        self.seq = self.seq.wrapping_add(1);
+        self.stats.calls += 1;
+        let mut line = [0u8; MAX_LINE];
+        let len =
+            encode_command(self.seq, cmd, &mut line).map_err(|_| ControllerError::OutOfRange {
+                what: "line length",
+                value: MAX_LINE as i64,
+            })?;
+        let attempts = 1 + self.config.retries;
+        for attempt in 0..attempts {
+            if attempt > 0 {
+                self.stats.retransmits += 1;
+            }
+            match self.attempt(&line[..len]) {
+                Ok(Attempt::Done(reply)) => {
+                    self.stats.consecutive_failed_calls = 0;
+                    if let Reply::Error { code, axis } = reply {
+                        self.stats.device_errors += 1;
+                        return Err(ControllerError::Device {
+                            code,
+                            number: code.number(),
+                            axis,
+                        });
+                    }
+                    return Ok(reply);
+                }
+                Ok(Attempt::Retry) => {}
+                Err(e) => return Err(e),
+            }
+        }
+        self.stats.failed_calls += 1;
+        self.stats.consecutive_failed_calls += 1;
+        if self.stats.consecutive_failed_calls >= self.config.fault_after {
+            self.state = LinkState::Faulted;
+            return Err(ControllerError::Fault {
+                consecutive_failed_calls: self.stats.consecutive_failed_calls,
+            });
+        }
+        Err(ControllerError::NoReply { attempts })
+    }
+
+    fn disconnected(&mut self, detail: String) -> ControllerError {
+        self.state = LinkState::Disconnected;
+        ControllerError::Disconnected { detail }
+    }
+
+    fn attempt(&mut self, line: &[u8]) -> Result<Attempt, ControllerError> {
+        self.stats.lines_sent += 1;
+        match self.transport.send(line) {
+            Ok(()) => {}
+            Err(TransportError::TimedOut) => {
+                self.stats.timeouts += 1;
+                return Ok(Attempt::Retry);
+            }
+            Err(TransportError::Disconnected { detail }) => return Err(self.disconnected(detail)),
+            Err(e) => return Err(ControllerError::Transport(e)),
+        }
+        let deadline = Instant::now() + self.config.reply_timeout;
+        let mut buf = [0u8; 128];
+        loop {
+            let now = Instant::now();
+            if now >= deadline {
+                self.stats.timeouts += 1;
+                return Ok(Attempt::Retry);
+            }
+            let n = match self.transport.recv(&mut buf, deadline - now) {
+                Ok(n) => n,
+                Err(TransportError::TimedOut) => continue,
+                Err(TransportError::Disconnected { detail }) => {
+                    return Err(self.disconnected(detail));
+                }
+                Err(e) => return Err(ControllerError::Transport(e)),
+            };
+            let mut outcome = None;
+            for &b in &buf[..n] {
+                let decoded = match self.asm.push(b) {
+                    Assembled::Pending => continue,
+                    Assembled::Dropped(e) => Err(e),
+                    Assembled::Line(l) => decode_reply(l),
+                };
+                if outcome.is_some() {
+                    // Already have this attempt's answer: a further line in the same read is a
+                    // duplicate (the answer to a retransmission) or stale.
+                    if decoded.is_ok() {
+                        self.stats.stale_replies += 1;
+                    }
+                    continue;
+                }
+                match decoded {
+                    Ok((Some(s), reply)) if s == self.seq => {
+                        if matches!(
+                            reply,
+                            Reply::Error {
+                                code: ErrorCode::Checksum,
+                                ..
+                            }
+                        ) {
+                            self.stats.corrupt_replies += 1;
+                            outcome = Some(Attempt::Retry);
+                        } else {
+                            outcome = Some(Attempt::Done(reply));
+                        }
+                    }
+                    Ok((
+                        None,
+                        Reply::Error {
+                            code: ErrorCode::Checksum,
+                            ..
+                        },
+                    )) => {
+                        self.stats.corrupt_replies += 1;
+                        outcome = Some(Attempt::Retry);
+                    }
+                    Ok(_) => self.stats.stale_replies += 1,
+                    Err(DecodeError::Garbage) | Err(_) => {
+                        self.stats.corrupt_replies += 1;
+                        outcome = Some(Attempt::Retry);
+                    }
+                }
+            }
+            if let Some(o) = outcome {
+                return Ok(o);
+            }
+        }
+    }
+}
+
+fn to_i32(what: &'static str, v: i64) -> Result<i32, ControllerError> {
+    i32::try_from(v).map_err(|_| ControllerError::OutOfRange { what, value: v })
+}

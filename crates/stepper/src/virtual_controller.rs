@@ -1,0 +1,809 @@
+//! The virtual controller: the protocol's reference implementation, serving a serial port (the
+//! slave side of `TTYPort::pair()`, or any path) in its own thread.
+//!
+//! It models two axes: each moves toward its target at the commanded rate, clamped to its own
+//! step-rate ceiling ([`crate::protocol::AxisStatus::RATE_CLAMPED`]), and integrates whole
+//! microsteps exactly (integer nanosecond arithmetic, so a rate of `ceil(d / dt)` covers `d`
+//! microsteps in `dt`). Limit switches sit at the physical travel ends; an axis that reaches one
+//! stops there, the status shows it, and a move further into it is refused with `ER 07`. Time
+//! comes from a [`Clock`]: [`SystemClock`] for real use, [`ManualClock`] for tests that step it.
+//! Faults are injected on request through [`VirtualController::inject`].
+//!
+//! At power-up the counter equals [`VirtualAxis::counter_start_usteps`] wherever the axis
+//! physically is ([`VirtualAxis::physical_start_usteps`]); homing (`HM`) drives to the lower
+//! switch and makes the counter read the switch position, so counter and physical position agree.
+
+use std::io;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crate::axis::{Axis, AxisConfig, AxisError, paper_platform};
+use crate::protocol::{
+    Assembled, AxisStatus, Command, ErrorCode, Feedback, Identity, LineAssembler, MAX_LINE,
+    PROTOCOL_VERSION, Reply, WireTravel, decode_command, encode_reply, peek_seq,
+};
+
+/// A monotonic time source for the virtual controller.
+pub trait Clock: Send + Sync {
+    /// Time since an arbitrary fixed origin.
+    fn now(&self) -> Duration;
+}
+
+/// The real monotonic clock.
+#[derive(Debug, Clone, Copy)]
+pub struct SystemClock {
+    origin: Instant,
+}
+
+impl Default for SystemClock {
+    fn default() -> Self {
+        Self {
+            origin: Instant::now(),
+        }
+    }
+}
+
+impl Clock for SystemClock {
+    fn now(&self) -> Duration {
+        self.origin.elapsed()
+    }
+}
+
+/// A clock that only moves when told to; clones share the time.
+#[derive(Debug, Clone, Default)]
+pub struct ManualClock {
+    ns: Arc<AtomicU64>,
+}
+
+impl ManualClock {
+    /// A clock at time zero.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Moves the time forward by `d`.
+    pub fn advance(&self, d: Duration) {
+        self.ns.fetch_add(
+            u64::try_from(d.as_nanos()).unwrap_or(u64::MAX),
+            Ordering::SeqCst,
+        );
+    }
+}
+
+impl Clock for ManualClock {
+    fn now(&self) -> Duration {
+        Duration::from_nanos(self.ns.load(Ordering::SeqCst))
+    }
+}
+
+/// The physical model of one axis of the virtual controller, microsteps.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct VirtualAxis {
+    /// Name (for logs).
+    pub name: String,
+    /// Lower limit switch position (physical), `None`: no switch.
+    pub switch_min_usteps: Option<i64>,
+    /// Upper limit switch position (physical), `None`: no switch.
+    pub switch_max_usteps: Option<i64>,
+    /// The controller's own step-rate ceiling, microsteps/s.
+    pub step_rate_ceiling_usteps_per_s: u32,
+    /// Physical position at power-up.
+    pub physical_start_usteps: i64,
+    /// Counter value at power-up.
+    pub counter_start_usteps: i64,
+}
+
+impl VirtualAxis {
+    /// The model of `axis`: switches at its travel ends (none if continuous), a ceiling of twice
+    /// its speed limit, powered up at neutral with the counter reading neutral.
+    pub fn from_axis(axis: &Axis) -> Self {
+        let neutral = axis.neutral_usteps();
+        Self {
+            name: axis.name().to_string(),
+            switch_min_usteps: axis.travel_min_usteps(),
+            switch_max_usteps: axis.travel_max_usteps(),
+            step_rate_ceiling_usteps_per_s: axis.max_rate_usteps_per_s().saturating_mul(2),
+            physical_start_usteps: neutral,
+            counter_start_usteps: neutral,
+        }
+    }
+}
+
+/// Configuration of a virtual controller.
+#[derive(Clone)]
+pub struct VirtualConfig {
+    /// Name reported by `ID` (1-16 of `[A-Za-z0-9._-]`).
+    pub name: String,
+    /// The two axes.
+    pub axes: [VirtualAxis; 2],
+    /// Time source.
+    pub clock: Arc<dyn Clock>,
+    /// How long one read of the port waits before the model is advanced anyway.
+    pub poll_interval: Duration,
+}
+
+impl std::fmt::Debug for VirtualConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VirtualConfig")
+            .field("name", &self.name)
+            .field("axes", &self.axes)
+            .finish()
+    }
+}
+
+impl VirtualConfig {
+    /// A controller for two axes on the real clock.
+    pub fn for_axes(name: &str, a: &Axis, b: &Axis) -> Self {
+        Self {
+            name: name.to_string(),
+            axes: [VirtualAxis::from_axis(a), VirtualAxis::from_axis(b)],
+            clock: Arc::new(SystemClock::default()),
+            poll_interval: Duration::from_millis(2),
+        }
+    }
+}
+
+/// A fault to inject.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fault {
+    /// Do not send the next `n` replies (the commands are still executed).
+    DropReplies(u32),
+    /// Flip one bit in one byte of each of the next `n` replies.
+    CorruptReplies(u32),
+    /// Hold each of the next `count` replies for `delay` before sending it.
+    DelayReplies {
+        /// How many replies.
+        count: u32,
+        /// How long each.
+        delay: Duration,
+    },
+    /// Read but neither execute nor answer anything until [`Fault::Resume`].
+    Stall,
+    /// End a stall.
+    Resume,
+    /// Close the port and end the thread.
+    HangUp,
+}
+
+#[derive(Debug, Default)]
+struct FaultState {
+    drop: u32,
+    corrupt: u32,
+    delay: u32,
+    delay_by: Duration,
+    stalled: bool,
+    hang_up: bool,
+}
+
+/// Counters of a virtual controller.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct VirtualStats {
+    /// Lines executed.
+    pub commands: u64,
+    /// Move-to frames accepted.
+    pub moves: u64,
+    /// Lines rejected (CRC, framing, syntax).
+    pub bad_lines: u64,
+    /// Replies sent.
+    pub replies: u64,
+    /// Replies dropped by injection.
+    pub dropped: u64,
+    /// Replies corrupted by injection.
+    pub corrupted: u64,
+    /// Replies delayed by injection.
+    pub delayed: u64,
+    /// Lines ignored during a stall.
+    pub ignored_while_stalled: u64,
+}
+
+/// The state of one axis as last published by the controller thread.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AxisSnapshot {
+    /// Physical position, microsteps.
+    pub physical_usteps: i64,
+    /// Counter (what `P` reports), microsteps.
+    pub counter_usteps: i64,
+    /// Target (counter coordinates), microsteps.
+    pub target_usteps: i64,
+    /// Status flags.
+    pub status: AxisStatus,
+}
+
+/// What the controller thread last published.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Snapshot {
+    /// Both axes.
+    pub axes: [AxisSnapshot; 2],
+    /// Counters.
+    pub stats: VirtualStats,
+}
+
+/// Errors of the virtual controller.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum VirtualError {
+    /// The name is not a valid `ID` name.
+    #[error("controller name `{0}` must be 1-16 of [A-Za-z0-9._-]")]
+    BadName(String),
+    /// Creating or configuring the pseudo-terminal failed.
+    #[error("pseudo-terminal: {0}")]
+    Pty(#[source] serialport::Error),
+    /// The thread could not be started.
+    #[error("cannot start the controller thread: {0}")]
+    Spawn(#[source] io::Error),
+    /// The thread panicked.
+    #[error("the virtual controller thread panicked")]
+    Panicked,
+    /// An I/O error ended the thread.
+    #[error("virtual controller I/O: {0}")]
+    Io(#[source] io::Error),
+    /// `sim-controller --axes` named an unknown axis.
+    #[error("unknown axis `{0}`; known: level, lift, swing, rotary")]
+    UnknownAxis(String),
+    /// `sim-controller --axes` did not name exactly two axes.
+    #[error("a controller has exactly two axes, got {0}")]
+    AxisCount(usize),
+    /// A built-in axis failed validation (a bug).
+    #[error(transparent)]
+    Axis(#[from] AxisError),
+}
+
+struct Shared {
+    faults: Mutex<FaultState>,
+    snapshot: Mutex<Snapshot>,
+    stop: AtomicBool,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A running virtual controller.
+pub struct VirtualController {
+    shared: Arc<Shared>,
+    thread: Option<JoinHandle<Result<VirtualStats, VirtualError>>>,
+}
+
+impl std::fmt::Debug for VirtualController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VirtualController").finish_non_exhaustive()
+    }
+}
+
+impl VirtualController {
+    /// Serves `port` with `config` in a new thread.
+    pub fn spawn<P>(port: P, config: VirtualConfig) -> Result<Self, VirtualError>
+    where
+        P: serialport::SerialPort + 'static,
+    {
+        let id = Identity::new(PROTOCOL_VERSION, 2, &config.name)
+            .ok_or_else(|| VirtualError::BadName(config.name.clone()))?;
+        let shared = Arc::new(Shared {
+            faults: Mutex::new(FaultState::default()),
+            snapshot: Mutex::new(Snapshot::default()),
+            stop: AtomicBool::new(false),
+        });
+        let mut model = Model::new(&config, id);
+        *lock(&shared.snapshot) = model.snapshot();
+        let thread_shared = Arc::clone(&shared);
+        let thread = std::thread::Builder::new()
+            .name(format!("vctl-{}", config.name))
+            .spawn(move || serve(port, config, &mut model, &thread_shared))
+            .map_err(VirtualError::Spawn)?;
+        Ok(Self {
+            shared,
+            thread: Some(thread),
+        })
+    }
+
+    /// Creates a pty pair, serves its slave side, and returns the master side for the host.
+    pub fn on_pty_pair(config: VirtualConfig) -> Result<(Self, serialport::TTYPort), VirtualError> {
+        let (master, slave) = serialport::TTYPort::pair().map_err(VirtualError::Pty)?;
+        Ok((Self::spawn(slave, config)?, master))
+    }
+
+    /// Injects a fault.
+    pub fn inject(&self, fault: Fault) {
+        let mut f = lock(&self.shared.faults);
+        match fault {
+            Fault::DropReplies(n) => f.drop += n,
+            Fault::CorruptReplies(n) => f.corrupt += n,
+            Fault::DelayReplies { count, delay } => {
+                f.delay += count;
+                f.delay_by = delay;
+            }
+            Fault::Stall => f.stalled = true,
+            Fault::Resume => f.stalled = false,
+            Fault::HangUp => f.hang_up = true,
+        }
+    }
+
+    /// The state after the last line the thread handled.
+    pub fn snapshot(&self) -> Snapshot {
+        *lock(&self.shared.snapshot)
+    }
+
+    /// Whether the thread has ended (hang-up, peer gone, or error).
+    pub fn is_finished(&self) -> bool {
+        self.thread.as_ref().is_none_or(|t| t.is_finished())
+    }
+
+    /// Stops the thread and returns its counters.
+    pub fn stop(mut self) -> Result<VirtualStats, VirtualError> {
+        self.shared.stop.store(true, Ordering::SeqCst);
+        match self.thread.take() {
+            Some(t) => t.join().map_err(|_| VirtualError::Panicked)?,
+            None => Ok(self.snapshot().stats),
+        }
+    }
+}
+
+impl Drop for VirtualController {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct AxisModel {
+    phys: VirtualAxis,
+    configured: Option<(WireTravel, u32)>,
+    physical: i64,
+    /// counter = physical - origin
+    origin: i64,
+    target: i64,
+    rate: u32,
+    rate_clamped: bool,
+    /// Fractional steps, in units of 1e-9 microstep.
+    accum: u128,
+    homing: Option<u32>,
+    homed: bool,
+}
+
+impl AxisModel {
+    fn counter(&self) -> i64 {
+        self.physical - self.origin
+    }
+
+    fn at_min(&self) -> bool {
+        self.phys
+            .switch_min_usteps
+            .is_some_and(|s| self.physical <= s)
+    }
+
+    fn at_max(&self) -> bool {
+        self.phys
+            .switch_max_usteps
+            .is_some_and(|s| self.physical >= s)
+    }
+
+    fn halt(&mut self) {
+        self.target = self.counter();
+        self.homing = None;
+        self.accum = 0;
+    }
+
+    fn advance(&mut self, elapsed_ns: u128, running: bool) {
+        if !running {
+            self.accum = 0;
+            return;
+        }
+        let (dir, rate, remaining) = match self.homing {
+            Some(rate) => (-1i64, rate, u128::MAX),
+            None => {
+                let gap = self.target - self.counter();
+                (gap.signum(), self.rate, u128::from(gap.unsigned_abs()))
+            }
+        };
+        if dir == 0 || rate == 0 {
+            self.accum = 0;
+            return;
+        }
+        self.accum += u128::from(rate) * elapsed_ns;
+        let steps = (self.accum / 1_000_000_000).min(remaining);
+        self.accum -= steps * 1_000_000_000;
+        if steps == remaining {
+            self.accum = 0;
+        }
+        let steps = i64::try_from(steps).unwrap_or(i64::MAX);
+        let mut next = self.physical.saturating_add(dir.saturating_mul(steps));
+        if let Some(s) = self
+            .phys
+            .switch_min_usteps
+            .filter(|&s| dir < 0 && next <= s)
+        {
+            next = s;
+            self.physical = next;
+            if self.homing.is_some() {
+                // The switch is the reference: from now on counter == physical.
+                self.origin = 0;
+                self.homed = true;
+            }
+            self.halt();
+            return;
+        }
+        if let Some(s) = self
+            .phys
+            .switch_max_usteps
+            .filter(|&s| dir > 0 && next >= s)
+        {
+            next = s;
+            self.physical = next;
+            self.halt();
+            return;
+        }
+        self.physical = next;
+    }
+
+    fn status(&self, enabled: bool, estop: bool) -> AxisStatus {
+        let mut s = 0u8;
+        if enabled {
+            s |= AxisStatus::ENABLED;
+        }
+        if self.homing.is_some() || (enabled && self.target != self.counter()) {
+            s |= AxisStatus::MOVING;
+        }
+        if self.homed {
+            s |= AxisStatus::HOMED;
+        }
+        if self.at_min() {
+            s |= AxisStatus::LIMIT_MIN;
+        }
+        if self.at_max() {
+            s |= AxisStatus::LIMIT_MAX;
+        }
+        if self.rate_clamped {
+            s |= AxisStatus::RATE_CLAMPED;
+        }
+        if estop {
+            s |= AxisStatus::ESTOP;
+        }
+        if self.homing.is_some() {
+            s |= AxisStatus::HOMING;
+        }
+        AxisStatus(s)
+    }
+}
+
+struct Model {
+    id: Identity,
+    axes: [AxisModel; 2],
+    enabled: bool,
+    estop: bool,
+    last: Duration,
+    stats: VirtualStats,
+}
+
+fn err(code: ErrorCode, axis: u8) -> Reply {
+    Reply::Error { code, axis }
+}
+
+impl Model {
+    fn new(config: &VirtualConfig, id: Identity) -> Self {
+        let axes = config.axes.clone().map(|phys| AxisModel {
+            physical: phys.physical_start_usteps,
+            origin: phys.physical_start_usteps - phys.counter_start_usteps,
+            target: phys.counter_start_usteps,
+            phys,
+            configured: None,
+            rate: 0,
+            rate_clamped: false,
+            accum: 0,
+            homing: None,
+            homed: false,
+        });
+        Self {
+            id,
+            axes,
+            enabled: false,
+            estop: false,
+            last: config.clock.now(),
+            stats: VirtualStats::default(),
+        }
+    }
+
+    fn update(&mut self, now: Duration) {
+        let elapsed = now.saturating_sub(self.last).as_nanos();
+        self.last = now.max(self.last);
+        let running = self.enabled && !self.estop;
+        for a in &mut self.axes {
+            a.advance(elapsed, running);
+        }
+    }
+
+    fn feedback(&self) -> Feedback {
+        let pos = |a: &AxisModel| {
+            let c = a.counter();
+            i32::try_from(c).unwrap_or(if c < 0 { i32::MIN } else { i32::MAX })
+        };
+        Feedback {
+            positions_usteps: [pos(&self.axes[0]), pos(&self.axes[1])],
+            status: [
+                self.axes[0].status(self.enabled, self.estop),
+                self.axes[1].status(self.enabled, self.estop),
+            ],
+        }
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let ax = |a: &AxisModel| AxisSnapshot {
+            physical_usteps: a.physical,
+            counter_usteps: a.counter(),
+            target_usteps: a.target,
+            status: a.status(self.enabled, self.estop),
+        };
+        Snapshot {
+            axes: [ax(&self.axes[0]), ax(&self.axes[1])],
+            stats: self.stats,
+        }
+    }
+
+    fn ready(&self) -> Option<Reply> {
+        if self.estop {
+            Some(err(ErrorCode::EmergencyStop, 0))
+        } else if !self.enabled {
+            Some(err(ErrorCode::Disabled, 0))
+        } else {
+            None
+        }
+    }
+
+    fn execute(&mut self, cmd: Command) -> Reply {
+        self.stats.commands += 1;
+        match cmd {
+            Command::Identify => Reply::Identity(self.id),
+            Command::ConfigureAxis {
+                axis,
+                travel,
+                max_rate_usteps_per_s,
+            } => {
+                let a = &mut self.axes[axis.index()];
+                a.configured = Some((travel, max_rate_usteps_per_s));
+                a.halt();
+                Reply::Ok
+            }
+            Command::MoveTo(moves) => {
+                let fb = self.feedback();
+                if let Some(e) = self.ready() {
+                    return e;
+                }
+                for (i, (a, m)) in self.axes.iter().zip(moves).enumerate() {
+                    let n = i as u8 + 1;
+                    let Some((travel, max_rate)) = a.configured else {
+                        return err(ErrorCode::NotConfigured, n);
+                    };
+                    if a.homing.is_some() {
+                        return err(ErrorCode::Busy, n);
+                    }
+                    let t = i64::from(m.target_usteps);
+                    let outside = match travel {
+                        WireTravel::Limited {
+                            min_usteps,
+                            max_usteps,
+                        } => t < i64::from(min_usteps) || t > i64::from(max_usteps),
+                        WireTravel::Continuous => false,
+                    };
+                    if outside {
+                        return err(ErrorCode::OutOfTravel, n);
+                    }
+                    if m.rate_usteps_per_s > max_rate {
+                        return err(ErrorCode::Rate, n);
+                    }
+                    if (a.at_max() && t > a.counter()) || (a.at_min() && t < a.counter()) {
+                        return err(ErrorCode::Limit, n);
+                    }
+                }
+                for (a, m) in self.axes.iter_mut().zip(moves) {
+                    let ceiling = a.phys.step_rate_ceiling_usteps_per_s;
+                    let t = i64::from(m.target_usteps);
+                    if t != a.target {
+                        a.accum = 0;
+                    }
+                    a.target = t;
+                    a.rate = m.rate_usteps_per_s.min(ceiling);
+                    a.rate_clamped = m.rate_usteps_per_s > ceiling;
+                }
+                self.stats.moves += 1;
+                Reply::Position(fb)
+            }
+            Command::Query => Reply::Position(self.feedback()),
+            Command::Stop => {
+                for a in &mut self.axes {
+                    a.halt();
+                }
+                Reply::Ok
+            }
+            Command::EmergencyStop => {
+                self.estop = true;
+                self.enabled = false;
+                for a in &mut self.axes {
+                    a.halt();
+                }
+                Reply::Ok
+            }
+            Command::Enable(on) => {
+                if on {
+                    self.estop = false;
+                }
+                self.enabled = on;
+                for a in &mut self.axes {
+                    a.halt();
+                }
+                Reply::Ok
+            }
+            Command::Home {
+                axis,
+                rate_usteps_per_s,
+            } => {
+                if let Some(e) = self.ready() {
+                    return e;
+                }
+                let n = axis.number();
+                let a = &mut self.axes[axis.index()];
+                let Some((_, max_rate)) = a.configured else {
+                    return err(ErrorCode::NotConfigured, n);
+                };
+                if a.phys.switch_min_usteps.is_none() {
+                    return err(ErrorCode::Axis, n);
+                }
+                if rate_usteps_per_s == 0 || rate_usteps_per_s > max_rate {
+                    return err(ErrorCode::Rate, n);
+                }
+                a.accum = 0;
+                a.homing = Some(rate_usteps_per_s.min(a.phys.step_rate_ceiling_usteps_per_s));
+                Reply::Ok
+            }
+        }
+    }
+}
+
+fn serve<P: serialport::SerialPort>(
+    mut port: P,
+    config: VirtualConfig,
+    model: &mut Model,
+    shared: &Shared,
+) -> Result<VirtualStats, VirtualError> {
+    port.set_timeout(config.poll_interval)
+        .map_err(|e| VirtualError::Io(e.into()))?;
+    let mut asm = LineAssembler::new();
+    let mut buf = [0u8; 256];
+    let mut out = [0u8; MAX_LINE];
+    loop {
+        if shared.stop.load(Ordering::SeqCst) || lock(&shared.faults).hang_up {
+            break;
+        }
+        let n = match port.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut
+                        | io::ErrorKind::WouldBlock
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                model.update(config.clock.now());
+                *lock(&shared.snapshot) = model.snapshot();
+                continue;
+            }
+            // The host side closed (hang-up / EIO): nothing more to serve.
+            Err(_) => break,
+        };
+        for &b in &buf[..n] {
+            let reply = match asm.push(b) {
+                Assembled::Pending => continue,
+                Assembled::Dropped(_) => {
+                    // Garbage between lines: counted, not answered (there is no line to answer).
+                    model.stats.bad_lines += 1;
+                    continue;
+                }
+                Assembled::Line(line) => {
+                    if lock(&shared.faults).stalled {
+                        model.stats.ignored_while_stalled += 1;
+                        continue;
+                    }
+                    match decode_command(line) {
+                        Ok((seq, cmd)) => {
+                            model.update(config.clock.now());
+                            (Some(seq), model.execute(cmd))
+                        }
+                        Err(e) => {
+                            model.stats.bad_lines += 1;
+                            (peek_seq(line), err(e.wire_code(), 0))
+                        }
+                    }
+                }
+            };
+            *lock(&shared.snapshot) = model.snapshot();
+            let Ok(len) = encode_reply(reply.0, &reply.1, &mut out) else {
+                continue;
+            };
+            let (drop, corrupt, delay) = {
+                let mut f = lock(&shared.faults);
+                let take = |n: &mut u32| {
+                    let t = *n > 0;
+                    if t {
+                        *n -= 1;
+                    }
+                    t
+                };
+                (
+                    take(&mut f.drop),
+                    take(&mut f.corrupt),
+                    take(&mut f.delay).then_some(f.delay_by),
+                )
+            };
+            if drop {
+                model.stats.dropped += 1;
+                continue;
+            }
+            if corrupt {
+                // A printable byte with bit 0 flipped stays printable and never becomes a line
+                // end or a start byte, so the line arrives whole and fails its CRC.
+                out[len / 2] ^= 0x01;
+                model.stats.corrupted += 1;
+            }
+            if let Some(d) = delay {
+                model.stats.delayed += 1;
+                std::thread::sleep(d);
+            }
+            if port.write_all(&out[..len]).is_err() {
+                *lock(&shared.snapshot) = model.snapshot();
+                return Ok(model.stats);
+            }
+            model.stats.replies += 1;
+            *lock(&shared.snapshot) = model.snapshot();
+        }
+    }
+    *lock(&shared.snapshot) = model.snapshot();
+    Ok(model.stats)
+}
+
+/// The library side of `platformd sim-controller [--axes level,lift]`: builds a virtual
+/// controller for the two named axes of [`paper_platform`] (default `level,lift` when `axes` is
+/// empty), creates a pseudo-terminal pair, calls `ready` with the path a host should open (the
+/// slave side, e.g. `/dev/pts/7`), and serves on the real clock until `stop` is set. The
+/// simulated axes power up at neutral with the counter reading neutral, so a host can stream at
+/// once (after `CF` and `EN 1`). Returns the controller's counters.
+pub fn serve_sim_controller(
+    axes: &[&str],
+    stop: &AtomicBool,
+    ready: impl FnOnce(&str),
+) -> Result<VirtualStats, VirtualError> {
+    let names: Vec<&str> = if axes.is_empty() {
+        vec!["level", "lift"]
+    } else {
+        axes.to_vec()
+    };
+    if names.len() != 2 {
+        return Err(VirtualError::AxisCount(names.len()));
+    }
+    let platform = paper_platform();
+    let find = |n: &str| -> Result<&AxisConfig, VirtualError> {
+        platform
+            .iter()
+            .find(|a| a.name == n)
+            .ok_or_else(|| VirtualError::UnknownAxis(n.to_string()))
+    };
+    let a = find(names[0])?.validate()?;
+    let b = find(names[1])?.validate()?;
+    let config = VirtualConfig::for_axes(&format!("sim-{}-{}", names[0], names[1]), &a, &b);
+    let (master, slave) = serialport::TTYPort::pair().map_err(VirtualError::Pty)?;
+    let path = serialport::SerialPort::name(&slave).unwrap_or_default();
+    // The controller serves the master side; `slave` stays open here so that the pty does not
+    // hang up while no host has it open, and hosts can come and go.
+    let ctl = VirtualController::spawn(master, config)?;
+    ready(&path);
+    while !stop.load(Ordering::SeqCst) && !ctl.is_finished() {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let stats = ctl.stop();
+    drop(slave);
+    stats
+}
