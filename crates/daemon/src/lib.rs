@@ -9,9 +9,15 @@
 //! its time series as CSV. Errors in input files are [`input::InputError`]s, which name the file,
 //! line, column and key and end the process with exit status 2.
 
+pub mod clock;
+pub mod config;
 pub mod input;
+pub mod log;
+pub mod notify;
 pub mod offline;
 pub mod platform;
 pub mod profile;
 pub mod run_plan;
+pub mod runner;
+pub mod stats;
 pub mod synth_cmd;

@@ -19,6 +19,31 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// `platformd --profile P ...`: run the platform.
+#[derive(clap::Args, Debug)]
+struct RunArgs {
+    /// Sea-state profile (TOML) to reproduce on the platform.
+    #[arg(long)]
+    profile: Option<PathBuf>,
+    /// Platform config (TOML, see configs/platform.toml); default: the built-in paper platform.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Run against built-in virtual controllers on pseudo-terminals.
+    #[arg(long)]
+    simulate: bool,
+    /// With --simulate: run ticks back to back on simulated time.
+    #[arg(long)]
+    fast: bool,
+    /// Sea time after which the motion ramps out and the platform parks, s (default: until stopped).
+    #[arg(long)]
+    duration_s: Option<f64>,
+    /// Directory for the MCAP log (default: the config's, else $STATE_DIRECTORY, else ./logs).
+    #[arg(long)]
+    log_dir: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -46,6 +71,12 @@ enum Command {
         /// Output file (default: standard output).
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Serve a virtual two-axis controller on a new pseudo-terminal until stopped.
+    SimController {
+        /// The two axes of the built-in platform it drives.
+        #[arg(long, value_delimiter = ',', default_value = "level,lift")]
+        axes: Vec<String>,
     },
     /// Reproduce the paper's figures from the model: PNG + CSV each, and figures.md.
     Figures(platformd::offline::FiguresArgs),
@@ -84,9 +115,40 @@ fn plan(profile: &std::path::Path) -> anyhow::Result<RunPlan> {
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         None => {
-            use clap::CommandFactory;
-            Cli::command().print_help()?;
-            Ok(ExitCode::from(EXIT_BAD_INPUT as u8))
+            let Some(profile) = cli.run.profile else {
+                use clap::CommandFactory;
+                Cli::command().print_help()?;
+                eprintln!("\nerror: give --profile PROFILE to run, or a command");
+                return Ok(ExitCode::from(EXIT_BAD_INPUT as u8));
+            };
+            let opts = platformd::runner::RunOptions {
+                profile,
+                config: cli.run.config,
+                simulate: cli.run.simulate,
+                fast: cli.run.fast,
+                duration_s: cli.run.duration_s,
+                log_dir: cli.run.log_dir,
+            };
+            let flags = platformd::runner::StopFlags::install()?;
+            let outcome = platformd::runner::run(&opts, flags)?;
+            print!("{}", outcome.summary.to_text());
+            Ok(ExitCode::from(outcome.exit))
+        }
+        Some(Command::SimController { axes }) => {
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+                signal_hook::flag::register(sig, stop.clone())
+                    .context("cannot install signal handlers")?;
+            }
+            let names: Vec<&str> = axes.iter().map(String::as_str).collect();
+            let stats = stepper::virtual_controller::serve_sim_controller(&names, &stop, |path| {
+                println!("{path}");
+                use std::io::Write;
+                let _ = std::io::stdout().flush();
+            })
+            .map_err(|e| InputError::file(std::path::Path::new("--axes"), e.to_string()))?;
+            eprintln!("virtual controller stopped: {stats:?}");
+            Ok(ExitCode::SUCCESS)
         }
         Some(Command::Plan { profile, format }) => {
             let plan = plan(&profile)?;

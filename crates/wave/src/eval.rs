@@ -199,6 +199,7 @@ pub struct TickEvaluator {
     dt_s: f64,
     tick: u64,
     reanchor_ticks: u64,
+    force_anchor: bool,
     // Per-bin step e^{j w_k dt}.
     step_c: Vec<f64>,
     step_s: Vec<f64>,
@@ -224,6 +225,7 @@ impl TickEvaluator {
             dt_s,
             tick: 0,
             reanchor_ticks: reanchor_ticks.max(1),
+            force_anchor: true,
             step_c,
             step_s,
         }
@@ -234,11 +236,21 @@ impl TickEvaluator {
         self.t0_s + self.tick as f64 * self.dt_s
     }
 
+    /// Jumps to tick `tick` (after skipped ticks): the next [`step`](Self::step) returns the
+    /// state at t0 + tick dt, re-anchored exactly. No heap allocation.
+    pub fn seek(&mut self, tick: u64) {
+        if tick != self.tick {
+            self.tick = tick;
+            self.force_anchor = true;
+        }
+    }
+
     /// The state at the current tick, then advances one tick. No heap allocation.
     pub fn step(&mut self) -> SeaState {
         let t = self.next_t_s();
         let k = &mut self.kernel;
-        if self.tick.is_multiple_of(self.reanchor_ticks) {
+        if self.force_anchor || self.tick.is_multiple_of(self.reanchor_ticks) {
+            self.force_anchor = false;
             for i in 0..k.n {
                 let (si, ci) = (k.omega[i] * t).sin_cos();
                 k.c[i] = ci;

@@ -174,6 +174,21 @@ fn tick_evaluator_matches_direct_over_ten_million_ticks() {
     assert!(worst < 1e-9, "worst relative error {worst}");
 }
 
+// After seek(n) the tick evaluator resumes exactly at t0 + n dt.
+#[test]
+fn tick_evaluator_seek_resumes_on_the_grid() {
+    let c = example();
+    let mut tick = TickEvaluator::new(&c, 5.0, 0.02, 1024);
+    tick.step();
+    tick.seek(12_345);
+    let got = tick.step();
+    let want = evaluate_reference(&c, 5.0 + 12_345.0 * 0.02);
+    assert!((got.t_s - want.t_s).abs() < 1e-12);
+    for i in 0..6 {
+        assert!((got.ship.position[i] - want.ship.position[i]).abs() < 1e-12 * sigma(&c, 1 + i));
+    }
+}
+
 // Same seed: bit-identical components; another seed: different phases.
 #[test]
 fn seeded_determinism() {

@@ -1,0 +1,443 @@
+//! The platform config (`--config`, documented in `configs/platform.toml`): tick rate, ramp,
+//! per-axis overrides of the built-in paper platform, the two controllers' ports and baud
+//! rates, link retries and logging. Lab units where a key says so (`_mm`, `_deg`); SI inside.
+
+use crate::input::{InputError, from_toml};
+use crate::platform::Platform;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use stepper::axis::{AxisConfig, MicrostepDivision, Transmission};
+use toml::Spanned;
+
+/// Default tick rate, Hz.
+pub const DEFAULT_TICK_HZ: f64 = 50.0;
+/// Default ramp-in and ramp-out time, s.
+pub const DEFAULT_RAMP_S: f64 = 10.0;
+/// Default baud rate of both controllers.
+pub const DEFAULT_BAUD: u32 = 115_200;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    tick_hz: Option<Spanned<f64>>,
+    ramp_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    axes: RawAxes,
+    #[serde(default)]
+    controllers: RawControllers,
+    link: Option<RawLink>,
+    log: Option<RawLog>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawAxes {
+    level: Option<RawLinear>,
+    lift: Option<RawLinear>,
+    swing: Option<RawAngular>,
+    rotary: Option<RawAngular>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLinear {
+    travel_min_mm: Option<Spanned<f64>>,
+    travel_max_mm: Option<Spanned<f64>>,
+    neutral_mm: Option<Spanned<f64>>,
+    max_speed_mm_s: Option<Spanned<f64>>,
+    max_accel_mm_s2: Option<Spanned<f64>>,
+    lead_mm_per_rev: Option<Spanned<f64>>,
+    microstep_division: Option<Spanned<i64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAngular {
+    travel_min_deg: Option<Spanned<f64>>,
+    travel_max_deg: Option<Spanned<f64>>,
+    neutral_deg: Option<Spanned<f64>>,
+    max_speed_deg_s: Option<Spanned<f64>>,
+    max_accel_deg_s2: Option<Spanned<f64>>,
+    gear_ratio: Option<Spanned<f64>>,
+    microstep_division: Option<Spanned<i64>>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawControllers {
+    a: Option<RawController>,
+    b: Option<RawController>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawController {
+    port: Option<Spanned<String>>,
+    baud: Option<Spanned<i64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLink {
+    retries: Option<Spanned<i64>>,
+    fault_after: Option<Spanned<i64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLog {
+    dir: Option<String>,
+    queue_ticks: Option<Spanned<i64>>,
+}
+
+/// One controller's serial port.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerPort {
+    /// Device path (`/dev/ttyUSB0`); replaced by the virtual controller's pty under `--simulate`.
+    pub port: String,
+    /// Baud rate.
+    pub baud: u32,
+}
+
+/// The validated platform config.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    /// Where it came from (None: built in).
+    pub path: Option<PathBuf>,
+    /// Its text, verbatim (logged as metadata).
+    pub text: String,
+    /// Tick rate, Hz.
+    pub tick_hz: f64,
+    /// Ramp-in and ramp-out time, s.
+    pub ramp_s: f64,
+    /// The four axes.
+    pub platform: Platform,
+    /// Controller A (level + lift) and B (swing + rotary).
+    pub controllers: [ControllerPort; 2],
+    /// Retransmissions of a missing or corrupt reply within a tick.
+    pub retries: u32,
+    /// Failed ticks in a row that make a link fault.
+    pub fault_after: u32,
+    /// Log directory (None: `$STATE_DIRECTORY`, else `./logs`).
+    pub log_dir: Option<PathBuf>,
+    /// Capacity of the tick-to-logger queue, ticks.
+    pub queue_ticks: usize,
+}
+
+impl Config {
+    /// The built-in config: the paper platform at 50 Hz, 10 s ramps, `/dev/ttyUSB0` and
+    /// `/dev/ttyUSB1` at 115200 baud, 2 retries, a fault after 3 failed ticks in a row.
+    pub fn builtin() -> Config {
+        Config {
+            path: None,
+            text: String::new(),
+            tick_hz: DEFAULT_TICK_HZ,
+            ramp_s: DEFAULT_RAMP_S,
+            platform: Platform::builtin(),
+            controllers: [
+                ControllerPort {
+                    port: "/dev/ttyUSB0".into(),
+                    baud: DEFAULT_BAUD,
+                },
+                ControllerPort {
+                    port: "/dev/ttyUSB1".into(),
+                    baud: DEFAULT_BAUD,
+                },
+            ],
+            retries: 2,
+            fault_after: 3,
+            log_dir: None,
+            queue_ticks: 4096,
+        }
+    }
+
+    /// The tick period.
+    pub fn period(&self) -> Duration {
+        Duration::from_secs_f64(1.0 / self.tick_hz)
+    }
+
+    /// Reads and validates the config at `path`.
+    pub fn load(path: &Path) -> Result<Config, InputError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::file(path, format!("cannot read the config: {e}")))?;
+        Config::parse(path, &text)
+    }
+
+    /// Validates config `text` (as if read from `path`).
+    pub fn parse(path: &Path, text: &str) -> Result<Config, InputError> {
+        let raw: RawConfig = toml::from_str(text).map_err(|e| from_toml(path, text, &e))?;
+        let err = |s: std::ops::Range<usize>, key: &str, msg: String| {
+            InputError::at(path, text, Some(s), Some(key), msg)
+        };
+        let positive =
+            |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, InputError> {
+                match v {
+                    None => Ok(default),
+                    Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Ok(*s.get_ref()),
+                    Some(s) => Err(err(
+                        s.span(),
+                        key,
+                        format!("{} is out of range: allowed > 0", s.get_ref()),
+                    )),
+                }
+            };
+        let finite =
+            |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, InputError> {
+                match v {
+                    None => Ok(default),
+                    Some(s) if s.get_ref().is_finite() => Ok(*s.get_ref()),
+                    Some(s) => Err(err(
+                        s.span(),
+                        key,
+                        format!("{} is not a finite number", s.get_ref()),
+                    )),
+                }
+            };
+        let int_in = |v: &Option<Spanned<i64>>,
+                      key: &str,
+                      default: u32,
+                      lo: i64,
+                      hi: i64|
+         -> Result<u32, InputError> {
+            match v {
+                None => Ok(default),
+                Some(s) if (lo..=hi).contains(s.get_ref()) => Ok(*s.get_ref() as u32),
+                Some(s) => Err(err(
+                    s.span(),
+                    key,
+                    format!("{} is out of range: allowed {lo}..={hi}", s.get_ref()),
+                )),
+            }
+        };
+        let division = |v: &Option<Spanned<i64>>,
+                        key: &str,
+                        default: MicrostepDivision|
+         -> Result<MicrostepDivision, InputError> {
+            match v {
+                None => Ok(default),
+                Some(s) => u32::try_from(*s.get_ref())
+                    .ok()
+                    .and_then(|d| MicrostepDivision::new(d).ok())
+                    .ok_or_else(|| {
+                        err(
+                            s.span(),
+                            key,
+                            format!(
+                                "{} is not allowed: one of 5, 10, 20, 25, 40, 50, 100, 125",
+                                s.get_ref()
+                            ),
+                        )
+                    }),
+            }
+        };
+
+        let mut c = Config::builtin();
+        c.path = Some(path.to_path_buf());
+        c.text = text.to_owned();
+        c.tick_hz = positive(&raw.tick_hz, "tick_hz", DEFAULT_TICK_HZ)?;
+        c.ramp_s = finite(&raw.ramp_s, "ramp_s", DEFAULT_RAMP_S)?;
+        if c.ramp_s < 0.0 {
+            let s = raw.ramp_s.as_ref().map(|s| s.span()).unwrap_or_default();
+            return Err(err(
+                s,
+                "ramp_s",
+                format!("{} is out of range: allowed >= 0", c.ramp_s),
+            ));
+        }
+        let mm = 1e-3;
+        let deg = std::f64::consts::PI / 180.0;
+        let mut spans = Vec::new();
+        for (i, name) in ["level", "lift"].into_iter().enumerate() {
+            let raw_axis = if i == 0 {
+                &raw.axes.level
+            } else {
+                &raw.axes.lift
+            };
+            let Some(r) = raw_axis else { continue };
+            let a: &mut AxisConfig = &mut c.platform.axes[i];
+            let k = |f: &str| format!("axes.{name}.{f}");
+            a.travel_min_m_or_rad = finite(
+                &r.travel_min_mm,
+                &k("travel_min_mm"),
+                a.travel_min_m_or_rad / mm,
+            )? * mm;
+            a.travel_max_m_or_rad = finite(
+                &r.travel_max_mm,
+                &k("travel_max_mm"),
+                a.travel_max_m_or_rad / mm,
+            )? * mm;
+            a.neutral_m_or_rad =
+                finite(&r.neutral_mm, &k("neutral_mm"), a.neutral_m_or_rad / mm)? * mm;
+            a.max_speed_m_or_rad_per_s = positive(
+                &r.max_speed_mm_s,
+                &k("max_speed_mm_s"),
+                a.max_speed_m_or_rad_per_s / mm,
+            )? * mm;
+            a.max_accel_m_or_rad_per_s2 = positive(
+                &r.max_accel_mm_s2,
+                &k("max_accel_mm_s2"),
+                a.max_accel_m_or_rad_per_s2 / mm,
+            )? * mm;
+            let lead = match a.transmission {
+                Transmission::LeadScrew { lead_m_per_rev } => lead_m_per_rev,
+                Transmission::Gear { .. } => stepper::axis::DEFAULT_LEAD_M_PER_REV,
+            };
+            a.transmission = Transmission::LeadScrew {
+                lead_m_per_rev: positive(&r.lead_mm_per_rev, &k("lead_mm_per_rev"), lead / mm)?
+                    * mm,
+            };
+            a.microstep_division = division(
+                &r.microstep_division,
+                &k("microstep_division"),
+                a.microstep_division,
+            )?;
+            spans.push((
+                i,
+                name,
+                [&r.travel_min_mm, &r.travel_max_mm, &r.neutral_mm]
+                    .map(|v| v.as_ref().map(|s| s.span())),
+            ));
+        }
+        for (j, name) in ["swing", "rotary"].into_iter().enumerate() {
+            let i = 2 + j;
+            let raw_axis = if j == 0 {
+                &raw.axes.swing
+            } else {
+                &raw.axes.rotary
+            };
+            let Some(r) = raw_axis else { continue };
+            let a: &mut AxisConfig = &mut c.platform.axes[i];
+            let k = |f: &str| format!("axes.{name}.{f}");
+            a.travel_min_m_or_rad = finite(
+                &r.travel_min_deg,
+                &k("travel_min_deg"),
+                a.travel_min_m_or_rad / deg,
+            )? * deg;
+            a.travel_max_m_or_rad = finite(
+                &r.travel_max_deg,
+                &k("travel_max_deg"),
+                a.travel_max_m_or_rad / deg,
+            )? * deg;
+            a.neutral_m_or_rad =
+                finite(&r.neutral_deg, &k("neutral_deg"), a.neutral_m_or_rad / deg)? * deg;
+            a.max_speed_m_or_rad_per_s = positive(
+                &r.max_speed_deg_s,
+                &k("max_speed_deg_s"),
+                a.max_speed_m_or_rad_per_s / deg,
+            )? * deg;
+            a.max_accel_m_or_rad_per_s2 = positive(
+                &r.max_accel_deg_s2,
+                &k("max_accel_deg_s2"),
+                a.max_accel_m_or_rad_per_s2 / deg,
+            )? * deg;
+            let ratio = match a.transmission {
+                Transmission::Gear { ratio } => ratio,
+                Transmission::LeadScrew { .. } => stepper::axis::DEFAULT_GEAR_RATIO,
+            };
+            a.transmission = Transmission::Gear {
+                ratio: positive(&r.gear_ratio, &k("gear_ratio"), ratio)?,
+            };
+            a.microstep_division = division(
+                &r.microstep_division,
+                &k("microstep_division"),
+                a.microstep_division,
+            )?;
+            spans.push((
+                i,
+                name,
+                [&r.travel_min_deg, &r.travel_max_deg, &r.neutral_deg]
+                    .map(|v| v.as_ref().map(|s| s.span())),
+            ));
+        }
+        for (i, name, s) in spans {
+            let a = &c.platform.axes[i];
+            if let Err(e) = a.validate() {
+                let span = s.into_iter().flatten().next().unwrap_or_default();
+                return Err(err(span, &format!("axes.{name}"), e.to_string()));
+            }
+        }
+        for (i, (raw_c, key)) in [
+            (&raw.controllers.a, "controllers.a"),
+            (&raw.controllers.b, "controllers.b"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let Some(r) = raw_c else { continue };
+            if let Some(p) = &r.port {
+                if p.get_ref().trim().is_empty() {
+                    return Err(err(
+                        p.span(),
+                        &format!("{key}.port"),
+                        "is empty: give a device path such as /dev/ttyUSB0".into(),
+                    ));
+                }
+                c.controllers[i].port = p.get_ref().clone();
+            }
+            c.controllers[i].baud = int_in(
+                &r.baud,
+                &format!("{key}.baud"),
+                DEFAULT_BAUD,
+                300,
+                4_000_000,
+            )?;
+        }
+        if let Some(l) = &raw.link {
+            c.retries = int_in(&l.retries, "link.retries", c.retries, 0, 10)?;
+            c.fault_after = int_in(&l.fault_after, "link.fault_after", c.fault_after, 1, 1000)?;
+        }
+        if let Some(l) = &raw.log {
+            c.log_dir = l.dir.as_ref().map(PathBuf::from);
+            c.queue_ticks = int_in(
+                &l.queue_ticks,
+                "log.queue_ticks",
+                c.queue_ticks as u32,
+                16,
+                1_000_000,
+            )? as usize;
+        }
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(t: &str) -> Result<Config, InputError> {
+        Config::parse(Path::new("p.toml"), t)
+    }
+
+    #[test]
+    fn empty_config_is_the_builtin_platform() {
+        let c = parse("").expect("ok");
+        assert_eq!(c.platform, Platform::builtin());
+        assert_eq!(c.tick_hz, DEFAULT_TICK_HZ);
+    }
+
+    #[test]
+    fn shipped_platform_toml_is_valid() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/platform.toml");
+        let c = Config::load(&path).expect("configs/platform.toml loads");
+        assert_eq!(c.platform.axes[0].travel_max_m_or_rad, 0.4);
+    }
+
+    #[test]
+    fn bad_values_are_located() {
+        let e = parse("[axes.level]\nmicrostep_division = 7\n").expect_err("bad");
+        assert_eq!(e.line_col, Some((2, 22)));
+        assert!(e.message.contains("5, 10, 20"), "{e}");
+        let e = parse("tick_hz = -5\n").expect_err("bad");
+        assert_eq!(e.key.as_deref(), Some("tick_hz"));
+        let e = parse("[controllers.a]\nbaud = 12\n").expect_err("bad");
+        assert!(e.message.contains("300..=4000000"), "{e}");
+        assert!(parse("[axes.level]\nneutral_mm = 500\n").is_err());
+        assert!(
+            parse("bogus = 1\n")
+                .expect_err("unknown")
+                .message
+                .contains("bogus")
+        );
+    }
+}
