@@ -23,7 +23,8 @@ use crate::transport::{Transport, TransportError};
 /// Timing of the link.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LinkConfig {
-    /// How long to wait for the reply to one attempt.
+    /// How long to wait for the reply to one attempt; at least
+    /// [`LinkConfig::min_reply_timeout`] for the link's baud rate.
     pub reply_timeout: Duration,
     /// Retransmissions per call after the first attempt.
     pub retries: u32,
@@ -43,8 +44,19 @@ impl Default for LinkConfig {
 }
 
 impl LinkConfig {
+    /// The shortest sensible `reply_timeout` for an exchange of `bytes` at `baud`: the time to
+    /// send the command and receive the reply (`bytes.total() * 10 / baud`) plus the
+    /// controller's 2 ms answer allowance (docs/protocol.md, section 6). At 9600 baud a paper
+    /// move-to exchange (67 bytes) needs 72 ms, more than the 20 ms default.
+    pub fn min_reply_timeout(baud: u32, bytes: crate::bandwidth::TickBytes) -> Duration {
+        let bits = bytes.total() as u64 * u64::from(crate::bandwidth::BITS_PER_BYTE);
+        let wire_us = (bits * 1_000_000).div_ceil(u64::from(baud.max(1)));
+        Duration::from_micros(wire_us) + Duration::from_millis(2)
+    }
+
     /// Timing for one call per tick of `tick_period`: the attempts share the tick, so
-    /// `reply_timeout = tick_period / (retries + 1)`.
+    /// `reply_timeout = tick_period / (retries + 1)`; check it against
+    /// [`LinkConfig::min_reply_timeout`].
     pub fn for_tick(tick_period: Duration, retries: u32, fault_after: u32) -> Self {
         Self {
             reply_timeout: tick_period / (retries + 1),
@@ -466,4 +478,27 @@ impl<T: Transport> Controller<T> {
 
 fn to_i32(what: &'static str, v: i64) -> Result<i32, ControllerError> {
     i32::try_from(v).map_err(|_| ControllerError::OutOfRange { what, value: v })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bandwidth::TickBytes;
+
+    #[test]
+    fn reply_timeout_covers_the_wire_time() {
+        let b = TickBytes {
+            command: 37,
+            reply: 30,
+        };
+        // 670 bits at 9600 baud = 69.8 ms, + 2 ms.
+        assert_eq!(
+            LinkConfig::min_reply_timeout(9600, b),
+            Duration::from_micros(69_792 + 2000)
+        );
+        assert_eq!(
+            LinkConfig::for_tick(Duration::from_millis(30), 2, 3).reply_timeout,
+            Duration::from_millis(10)
+        );
+    }
 }
