@@ -5,3 +5,4 @@
 mod util;
 
 mod stepper_loopback;
+mod offline;

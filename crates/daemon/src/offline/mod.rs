@@ -1,10 +1,12 @@
 //! Offline tools for planning a campaign and judging a run: the paper's figures, grade sweeps,
 //! and reports of logged runs.
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 
+pub mod amplitude;
 pub mod figures;
+pub mod plot;
 pub mod report;
 pub mod sweep;
 
@@ -29,8 +31,17 @@ pub struct SweepArgs {
     #[arg(long, default_value = "1-5")]
     pub speed_grades: String,
     /// Output format.
-    #[arg(long, default_value = "csv")]
-    pub format: String,
+    #[arg(long, value_enum, default_value_t = SweepFormat::Csv)]
+    pub format: SweepFormat,
+}
+
+/// Output format of `platformd sweep`.
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SweepFormat {
+    /// Comma-separated values, SI units, one row per combination.
+    Csv,
+    /// A Markdown table (angles in degrees).
+    Md,
 }
 
 /// `platformd report RUN.mcap --out DIR`.

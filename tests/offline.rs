@@ -1,0 +1,326 @@
+//! The offline tools (`platformd figures`, `sweep`, `report`) checked against the wave crate and
+//! closed forms of the model, never against their own output.
+
+use crate::util::temp_dir;
+use platformd::offline::amplitude::{AmplitudeEstimate, model_average_amplitudes};
+use platformd::offline::figures::{self, Figure};
+use platformd::offline::sweep::{BASE_PROFILE_TOML, base_profile, sweep};
+use platformd::platform::Platform;
+use platformd::profile::Profile;
+use platformd::run_plan::RunPlan;
+use std::f64::consts::PI;
+use wave::{Band, Components, Dof, ModelConfig, Spectrum};
+
+const G: f64 = 9.81;
+
+/// Eq. 12 with eq. 13 (head seas), written out.
+fn s_b_encounter(w: f64, u: f64, v: f64) -> f64 {
+    0.74 / w.powi(5) * (-96.2 / (w * w * u * u)).exp() / (1.0 + 2.0 * w * v / G)
+}
+
+/// |H(w)| of eq. 10.
+fn h_abs(w: f64, t: f64, mu: f64, chi: f64) -> f64 {
+    let l = w * t / (2.0 * PI);
+    2.0 * chi / ((1.0 - l * l).powi(2) + 4.0 * mu * mu * l * l).sqrt()
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-300)
+}
+
+fn column<'a>(f: &'a Figure, name: &str) -> &'a [f64] {
+    &f.columns
+        .iter()
+        .find(|c| c.name == name)
+        .unwrap_or_else(|| panic!("{}: no column {name}", f.stem))
+        .values
+}
+
+// Fig. 2: S_B(w) = 0.74 / w^5 exp(-96.2 / (w^2 U^2)) / (1 + 2 w V / g) at V = 30 m/s, on the
+// midpoint grid w_k = lo + (k + 1/2) dw.
+#[test]
+fn fig2_is_eq_12_and_13() {
+    let base = base_profile().expect("base");
+    let f = figures::fig2(&base).expect("fig2");
+    let (lo, hi) = figures::SPECTRUM_RANGE_RAD_S;
+    let dw = (hi - lo) / figures::SPECTRUM_BINS as f64;
+    assert_eq!(f.x.len(), figures::SPECTRUM_BINS);
+    for (k, &w) in f.x.iter().enumerate() {
+        assert!((w - (lo + (k as f64 + 0.5) * dw)).abs() < 1e-12);
+    }
+    assert_eq!(f.columns.len(), figures::FIG2_WIND_SPEEDS_MPS.len());
+    for (c, u) in f.columns.iter().zip(figures::FIG2_WIND_SPEEDS_MPS) {
+        for (w, s) in f.x.iter().zip(&c.values) {
+            assert!(
+                close(*s, s_b_encounter(*w, u, 30.0), 1e-12),
+                "U {u} w {w}: {s}"
+            );
+        }
+    }
+}
+
+// Fig. 4a is eq. 12-13 at 10 km/h; Fig. 4b is |H_sway|^2 S_B with the default sway response
+// (T = 8 s, mu = 0.2, chi = 0.2, elevation-excited).
+#[test]
+fn fig4_is_the_wave_and_sway_spectrum() {
+    let base = base_profile().expect("base");
+    let (a, b) = figures::fig4(&base).expect("fig4");
+    let v = 10.0 / 3.6;
+    for (i, u) in [15.5, 19.0, 22.5, 26.5].into_iter().enumerate() {
+        for (k, &w) in a.x.iter().enumerate() {
+            let sb = s_b_encounter(w, u, v);
+            assert!(close(a.columns[i].values[k], sb, 1e-12));
+            let sc = h_abs(w, 8.0, 0.2, 0.2).powi(2) * sb;
+            assert!(close(b.columns[i].values[k], sc, 1e-12), "U {u} w {w}");
+        }
+    }
+}
+
+// Fig. 5: X(t) = sum sqrt(2 S_B,k dw) cos(w_k t + phi_k) (eq. 15) and the sway
+// Y(t) = sum |H_k| sqrt(2 S_B,k dw) cos(w_k t + phi_k + Phi_k) (eq. 17), with the amplitudes
+// and transfer values from the closed forms and only the seeded phases phi_k from the wave crate.
+#[test]
+fn fig5_is_eq_15_and_17() {
+    let base = base_profile().expect("base");
+    let (a, b) = figures::fig5(&base).expect("fig5");
+    let u = wave::grades::WIND_GRADES[4].speed_mps;
+    let v = 30.0 / 3.6;
+    let mut config = base.model;
+    config.spectrum = Spectrum::Paper { wind_speed_mps: u };
+    config.ship_speed_mps = v;
+    let phases = Components::plan(&config).expect("plan").wave.phase_rad;
+    let (t0, mu, chi) = (8.0, 0.2, 0.2);
+    let w0 = 2.0 * PI / t0;
+    let mut sigma2 = 0.0;
+    let bins: Vec<(f64, f64, f64, f64)> = (0..35)
+        .map(|k| {
+            let w = 0.05 + (k as f64 + 0.5) * 0.01;
+            let amp = (2.0 * s_b_encounter(w, u, v) * 0.01).sqrt();
+            sigma2 += amp * amp / 2.0;
+            let l = w / w0;
+            let phi_h = (-2.0 * mu * l).atan2(1.0 - l * l);
+            (w, amp, phases[k], phi_h)
+        })
+        .collect();
+    let sigma = sigma2.sqrt();
+    for n in (0..a.x.len()).step_by(97) {
+        let t = a.x[n];
+        let x: f64 = bins.iter().map(|(w, c, p, _)| c * (w * t + p).cos()).sum();
+        let y: f64 = bins
+            .iter()
+            .map(|(w, c, p, ph)| h_abs(*w, t0, mu, chi) * c * (w * t + p + ph).cos())
+            .sum();
+        assert!((a.columns[0].values[n] - x).abs() < 1e-9 * sigma, "t {t}");
+        assert!((b.columns[0].values[n] - y).abs() < 1e-9 * sigma, "t {t}");
+    }
+}
+
+// Figs. 6-9: the x values are Table I's midpoints and Table II's speeds; the Rayleigh and 2 sigma
+// columns are sqrt(pi/2) sigma and 2 sigma with sigma^2 = sum S_B,k dw over the 35 bins of the
+// base band; the average amplitude is close to the Rayleigh value (the band is fairly narrow)
+// and rises with the wind and falls with ship speed.
+#[test]
+fn fig6_to_9_are_the_grade_amplitudes() {
+    let base = base_profile().expect("base");
+    let [f6, f7, f8, f9] = figures::fig6_to_9(&base).expect("figs 6-9");
+    let sigma = |u: f64, v: f64| {
+        (0..35)
+            .map(|k| s_b_encounter(0.05 + (k as f64 + 0.5) * 0.01, u, v) * 0.01)
+            .sum::<f64>()
+            .sqrt()
+    };
+    let beaufort = [
+        0.9, 2.45, 4.4, 6.7, 9.35, 12.3, 15.5, 18.95, 22.6, 26.45, 30.55, 35.0,
+    ];
+    assert_eq!(f6.x.len(), 12);
+    for (i, &u) in beaufort.iter().enumerate() {
+        assert!((f6.x[i] - u).abs() < 1e-9, "{}", f6.x[i]);
+        let s = sigma(u, 30.0 / 3.6);
+        assert!(close(
+            column(&f6, "wave_rayleigh_amp_m")[i],
+            (PI / 2.0).sqrt() * s,
+            1e-9
+        ));
+        assert!(close(
+            column(&f6, "wave_significant_amp_m")[i],
+            2.0 * s,
+            1e-9
+        ));
+        let mean = column(&f6, "wave_avg_amp_m")[i];
+        if i >= 3 {
+            let r = mean / ((PI / 2.0).sqrt() * s);
+            assert!((r - 1.0).abs() < 0.05, "grade {}: ratio {r}", i + 1);
+            assert!(column(&f6, "wave_avg_amp_se_m")[i] < 0.01 * mean);
+        }
+        if i > 0 {
+            assert!(mean > column(&f6, "wave_avg_amp_m")[i - 1]);
+            assert!(column(&f7, "sway_avg_amp_m")[i] > column(&f7, "sway_avg_amp_m")[i - 1]);
+        }
+    }
+    assert_eq!(f8.x, vec![5.0, 10.0, 20.0, 30.0, 50.0]);
+    for i in 0..5 {
+        let s = sigma(6.7, f8.x[i] / 3.6);
+        assert!(close(
+            column(&f8, "wave_rayleigh_amp_m")[i],
+            (PI / 2.0).sqrt() * s,
+            1e-9
+        ));
+        if i > 0 {
+            assert!(column(&f8, "wave_avg_amp_m")[i] < column(&f8, "wave_avg_amp_m")[i - 1]);
+            assert!(column(&f9, "sway_avg_amp_m")[i] < column(&f9, "sway_avg_amp_m")[i - 1]);
+        }
+    }
+    // Sway's sigma: sum |H|^2 S_B dw, closed form.
+    let s_sway = (0..35)
+        .map(|k| {
+            let w = 0.05 + (k as f64 + 0.5) * 0.01;
+            h_abs(w, 8.0, 0.2, 0.2).powi(2) * s_b_encounter(w, 6.7, 50.0 / 3.6) * 0.01
+        })
+        .sum::<f64>()
+        .sqrt();
+    assert!(close(
+        column(&f9, "sway_significant_amp_m")[4],
+        2.0 * s_sway,
+        1e-9
+    ));
+}
+
+// `platformd figures --out DIR` writes every PNG (non-empty, PNG signature), its CSV with one
+// row per x, and figures.md naming each.
+#[test]
+fn figures_writes_every_file() {
+    let dir = temp_dir("offline_figures");
+    platformd::offline::figures::run(&platformd::offline::FiguresArgs { out: dir.clone() })
+        .expect("figures");
+    let md = std::fs::read_to_string(dir.join("figures.md")).expect("figures.md");
+    for stem in [
+        "fig2", "fig4a", "fig4b", "fig5a", "fig5b", "fig6", "fig7", "fig8", "fig9",
+    ] {
+        let png = std::fs::read(dir.join(format!("{stem}.png"))).expect(stem);
+        assert!(png.len() > 10_000, "{stem}.png is {} bytes", png.len());
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png");
+        let csv = std::fs::read_to_string(dir.join(format!("{stem}.csv"))).expect(stem);
+        let mut lines = csv.lines();
+        let header = lines.next().expect("header");
+        let cols = header.split(',').count();
+        assert!(cols >= 2, "{stem}: {header}");
+        let rows: Vec<&str> = lines.collect();
+        assert!(rows.len() >= 5, "{stem}");
+        assert!(rows.iter().all(|r| r.split(',').count() == cols), "{stem}");
+        assert!(
+            md.contains(&format!("## {stem}:")),
+            "figures.md lacks {stem}"
+        );
+    }
+}
+
+// The estimator on a narrow-band sea (80 bins over 0.40-0.44 rad/s, relative width 10 %): its
+// envelope is Rayleigh, so the average amplitude is sqrt(pi/2) sigma within 3 standard errors,
+// sigma^2 = sum S_k dw from eq. 12 in closed form, and the error it states is small.
+#[test]
+fn narrow_band_average_amplitude_is_rayleigh() {
+    let u = 15.0;
+    let band = Band {
+        omega_min_rad_s: 0.40,
+        omega_max_rad_s: 0.44,
+        d_omega_rad_s: 0.0005,
+        jitter: false,
+    };
+    let config = ModelConfig {
+        spectrum: Spectrum::Paper { wind_speed_mps: u },
+        band,
+        ship_speed_mps: 0.0,
+        ..ModelConfig::paper_example()
+    };
+    let est = model_average_amplitudes(&config, 24).expect("model")[0];
+    let sigma = (0..80)
+        .map(|k| s_b_encounter(0.40 + (k as f64 + 0.5) * 0.0005, u, 0.0) * 0.0005)
+        .sum::<f64>()
+        .sqrt();
+    assert!(close(est.sigma, sigma, 1e-9));
+    let rayleigh = (PI / 2.0).sqrt() * sigma;
+    assert!(est.waves > 30_000, "{} waves", est.waves);
+    assert!(est.relative_error() < 0.005, "{}", est.relative_error());
+    assert!(
+        (est.mean - rayleigh).abs() < 3.0 * est.std_error,
+        "mean {} vs Rayleigh {rayleigh} (se {})",
+        est.mean,
+        est.std_error
+    );
+    // And a single sinusoid is not Rayleigh: its average amplitude is its amplitude,
+    // sqrt(2) sigma, which the estimator must tell apart.
+    let x: Vec<f64> = (0..20_000)
+        .map(|n| (0.42 * n as f64 * 0.25).cos())
+        .collect();
+    let one = AmplitudeEstimate::from_series(&x, 10);
+    assert!((one.mean - 1.0).abs() < 1e-4 && (one.mean - one.rayleigh()).abs() > 0.1);
+}
+
+// A sweep row equals `plan` of the same sea state written as a profile file: Hs, the scale
+// factors and the binding limit; its amplitudes are the model's for that profile, with the
+// sigma of the planned components.
+#[test]
+fn sweep_matches_plan() {
+    let base = base_profile().expect("base");
+    let rows = sweep(&base, &[6, 9], &[1, 4], false).expect("sweep");
+    assert_eq!(rows.len(), 4);
+    let dir = temp_dir("offline_sweep_plan");
+    for r in &rows {
+        let text = BASE_PROFILE_TOML
+            .replace(
+                "wind_speed_mps = 15.0",
+                &format!("wind_grade = {}", r.wind_grade),
+            )
+            .replace(
+                "speed_mps = 30.0",
+                &format!("speed_grade = {}", r.speed_grade),
+            );
+        assert_ne!(text, BASE_PROFILE_TOML);
+        let path = dir.join(format!("w{}s{}.toml", r.wind_grade, r.speed_grade));
+        std::fs::write(&path, text).expect("write profile");
+        let plan =
+            RunPlan::new(Profile::load(&path).expect("load"), Platform::builtin()).expect("plan");
+        assert_eq!(Some(r.wind_speed_mps), plan.sea.wind_speed_mps);
+        assert_eq!(r.ship_speed_mps, plan.profile.model.ship_speed_mps);
+        assert!(close(r.hs_m, plan.sea.hs_m, 1e-12));
+        let fit = r.fit.as_ref().expect("runs");
+        assert_eq!(fit.translation_factor, plan.kinematics.translation_factor());
+        assert_eq!(fit.rotation_factor, plan.kinematics.rotation_factor());
+        assert_eq!(fit.decided_by, plan.kinematics.report().to_string());
+        let amps = r.amplitudes.as_ref().expect("amplitudes");
+        for i in 0..7 {
+            assert!(close(
+                amps[i].sigma,
+                plan.components.variance(i).sqrt(),
+                1e-9
+            ));
+        }
+        let again = model_average_amplitudes(&plan.profile.model, amps[0].groups).expect("model");
+        assert_eq!(amps[Dof::Sway.index() + 1], again[Dof::Sway.index() + 1]);
+    }
+    // The CSV has one field per header column in every row.
+    let mut out = Vec::new();
+    platformd::offline::sweep::write_csv(&rows, &mut out).expect("csv");
+    let text = String::from_utf8(out).expect("utf8");
+    let n = text.lines().next().expect("header").split(',').count();
+    assert_eq!(text.lines().count(), 5);
+    assert!(text.lines().all(|l| l.split(',').count() == n), "{text}");
+}
+
+// A plan the platform cannot run is a row that says why, not an abort: rotation = "exact" with a
+// fixed translation factor of 1 overflows the lift in a gale.
+#[test]
+fn refused_combination_is_a_row() {
+    let text = BASE_PROFILE_TOML.replace("translation = \"auto\"", "translation = 1.0");
+    assert_ne!(text, BASE_PROFILE_TOML);
+    let base = Profile::parse(std::path::Path::new("fixed.toml"), &text).expect("parse");
+    let rows = sweep(&base, &[2, 10], &[4], false).expect("sweep");
+    assert!(rows[0].runs(), "{:?}", rows[0].fit);
+    assert!(!rows[1].runs());
+    let why = rows[1].limit_text();
+    assert!(
+        why.starts_with("refused: ") && why.contains("lift"),
+        "{why}"
+    );
+    assert!(rows[1].amplitudes.is_ok());
+}
