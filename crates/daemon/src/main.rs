@@ -44,6 +44,10 @@ struct RunArgs {
     /// Directory for the MCAP log (default: the config's, else $STATE_DIRECTORY, else ./logs).
     #[arg(long)]
     log_dir: Option<PathBuf>,
+    /// With --simulate: inject a fault into a virtual controller, as CONTROLLER:KIND@SECONDS
+    /// (a or b; stall, hang-up, drop, corrupt, delay; run time in s). Repeatable.
+    #[arg(long, value_parser = platformd::runner::Injection::parse)]
+    inject_fault: Vec<platformd::runner::Injection>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -128,6 +132,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 fast: cli.run.fast,
                 duration_s: cli.run.duration_s,
                 log_dir: cli.run.log_dir,
+                inject: cli.run.inject_fault,
             };
             let flags = platformd::runner::StopFlags::install()?;
             let outcome = platformd::runner::run(&opts, flags)?;

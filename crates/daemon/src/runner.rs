@@ -75,6 +75,60 @@ pub struct RunOptions {
     pub duration_s: Option<f64>,
     /// Log directory (overrides the config).
     pub log_dir: Option<PathBuf>,
+    /// Faults to inject into the virtual controllers (with `simulate` only).
+    pub inject: Vec<Injection>,
+}
+
+/// A fault injected into a virtual controller at a given run time (`--inject-fault`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Injection {
+    /// Run time (since the start, simulated under `--fast`) at which it is injected.
+    pub at: Duration,
+    /// 0 = controller A, 1 = controller B.
+    pub controller: usize,
+    /// The fault.
+    pub fault: stepper::virtual_controller::Fault,
+}
+
+impl Injection {
+    /// Parses `CONTROLLER:KIND@SECONDS`: controller `a` or `b`; kind `stall`, `hang-up`,
+    /// `drop` (the next 5 replies), `corrupt` (the next 5 replies) or `delay` (the next 5
+    /// replies by a tick and a half, as a fraction of a 50 Hz tick: 30 ms).
+    pub fn parse(s: &str) -> Result<Injection, String> {
+        use stepper::virtual_controller::Fault;
+        let bad = || {
+            format!(
+                "--inject-fault {s}: expected CONTROLLER:KIND@SECONDS with CONTROLLER a or b, KIND stall, hang-up, drop, corrupt or delay"
+            )
+        };
+        let (who, rest) = s.split_once(':').ok_or_else(bad)?;
+        let (kind, at) = rest.split_once('@').ok_or_else(bad)?;
+        let controller = match who {
+            "a" => 0,
+            "b" => 1,
+            _ => return Err(bad()),
+        };
+        let fault = match kind {
+            "stall" => Fault::Stall,
+            "hang-up" => Fault::HangUp,
+            "drop" => Fault::DropReplies(5),
+            "corrupt" => Fault::CorruptReplies(5),
+            "delay" => Fault::DelayReplies {
+                count: 5,
+                delay: Duration::from_millis(30),
+            },
+            _ => return Err(bad()),
+        };
+        let secs: f64 = at.parse().map_err(|_| bad())?;
+        if !(secs.is_finite() && secs >= 0.0) {
+            return Err(bad());
+        }
+        Ok(Injection {
+            at: Duration::from_secs_f64(secs),
+            controller,
+            fault,
+        })
+    }
 }
 
 /// Stop requests and hang-ups, counted by the signal thread (or a test).
@@ -233,7 +287,7 @@ impl Clock for FastClock {
 #[derive(Debug)]
 pub struct Simulation {
     /// The two controllers (A: level + lift, B: swing + rotary).
-    pub controllers: Vec<VirtualController>,
+    pub controllers: Vec<Arc<VirtualController>>,
     /// Paths a host opens.
     pub paths: [String; 2],
     // The slave ends stay open so the ptys do not hang up between opens.
@@ -258,10 +312,10 @@ impl Simulation {
                 serialport::TTYPort::pair().context("cannot create a pseudo-terminal pair")?;
             let path =
                 serialport::SerialPort::name(&slave).context("the pseudo-terminal has no path")?;
-            controllers.push(
+            controllers.push(Arc::new(
                 VirtualController::spawn(master, cfg)
                     .context("cannot start a virtual controller")?,
-            );
+            ));
             paths.push(path);
             slaves.push(slave);
         }
@@ -323,12 +377,21 @@ pub struct Runner<C: Clock> {
     missed: u64,
     sea_t_s: f64,
     record: TickRecord,
+    next_tick: u64,
+    hook: Option<TickHook>,
 }
 
+/// Called at the start of every tick with its deadline (simulated fault injection).
+pub type TickHook = Box<dyn FnMut(Duration) + Send>;
+
 /// Why the loop stopped early.
-enum Abort {
+#[derive(Debug)]
+pub enum Abort {
+    /// A controller or kinematics fault, described.
     Fault(String),
+    /// The logger failed.
     LogFault,
+    /// A second stop request.
     AtOnce,
 }
 
@@ -435,7 +498,14 @@ impl<C: Clock> Runner<C> {
             missed: 0,
             sea_t_s: 0.0,
             record: TickRecord::default(),
+            next_tick: 0,
+            hook: None,
         })
+    }
+
+    /// Sets a function called at the start of every tick with its deadline.
+    pub fn set_hook(&mut self, hook: TickHook) {
+        self.hook = Some(hook);
     }
 
     fn event(&self, deadline: Duration, level: Level, message: String) {
@@ -449,60 +519,87 @@ impl<C: Clock> Runner<C> {
             self.plan.profile.name
         );
         self.notifier.status(&start_status);
-        let mut n: u64 = 0;
         let result = loop {
-            let deadline = self.period * n as u32;
-            let deadline = if n > u64::from(u32::MAX) {
-                Duration::from_secs_f64(self.period.as_secs_f64() * n as f64)
-            } else {
-                deadline
-            };
-            self.clock.sleep_until(deadline);
-            let mut wake = self.clock.now();
-            let mut deadline = deadline;
-            let late = wake.saturating_sub(deadline);
-            let skipped = (late.as_nanos() / self.period.as_nanos()) as u64;
-            if skipped > 0 {
-                n += skipped;
-                self.missed += skipped;
-                deadline = Duration::from_secs_f64(self.period.as_secs_f64() * n as f64);
-                self.event(deadline, Level::Warning, format!("tick overrun: {skipped} tick(s) skipped before tick {n} ({} skipped so far)", self.missed));
-                wake = self.clock.now();
-            }
-            let work = std::time::Instant::now();
-            let jitter_ns = wake.as_nanos() as i64 - deadline.as_nanos() as i64;
-            match self.tick(n, deadline, skipped) {
+            match self.step() {
                 Ok(true) => {}
                 Ok(false) => break Ok(()),
                 Err(a) => break Err(a),
             }
-            let compute_ns = work.elapsed().as_nanos() as u64;
-            self.jitter.add(jitter_ns);
-            self.compute.add(compute_ns as i64);
-            self.record.wake_jitter_ns = jitter_ns;
-            self.record.compute_ns = compute_ns;
-            if !self.log.tick(&self.record) || self.log.dropped() != self.last_dropped_reported {
-                let d = self.log.dropped();
-                if self.log.event(
-                    deadline.as_nanos() as u64,
-                    Level::Warning,
-                    format!("logger queue full: {d} record(s) lost so far"),
-                ) {
-                    self.last_dropped_reported = d;
-                }
-            }
-            if self.log.failed() {
-                break Err(Abort::LogFault);
-            }
-            if let Some(p) = self.notifier.watchdog_period()
-                && wake >= self.next_watchdog
-            {
-                self.notifier.watchdog();
-                self.next_watchdog = wake + p;
-            }
-            self.ticks += 1;
-            n += 1;
         };
+        self.finish(result)
+    }
+
+    /// One iteration of the loop: wait for the next deadline (skipping and counting ticks
+    /// whose deadline has passed), run the tick, hand its record to the logger, ping the
+    /// watchdog. Ok(false) once parked. Does not allocate in steady state.
+    pub fn step(&mut self) -> Result<bool, Abort> {
+        let n = self.next_tick;
+        let mut deadline = self.deadline_of(n);
+        self.clock.sleep_until(deadline);
+        let mut wake = self.clock.now();
+        let late = wake.saturating_sub(deadline);
+        let skipped = (late.as_nanos() / self.period.as_nanos()) as u64;
+        let n = n + skipped;
+        if skipped > 0 {
+            self.missed += skipped;
+            deadline = self.deadline_of(n);
+            self.event(
+                deadline,
+                Level::Warning,
+                format!(
+                    "tick overrun: {skipped} tick(s) skipped before tick {n} ({} skipped so far)",
+                    self.missed
+                ),
+            );
+            wake = self.clock.now();
+        }
+        let work = std::time::Instant::now();
+        let jitter_ns = wake.as_nanos() as i64 - deadline.as_nanos() as i64;
+        if let Some(hook) = self.hook.as_mut() {
+            hook(deadline);
+        }
+        let more = self.tick(n, deadline, skipped)?;
+        let compute_ns = work.elapsed().as_nanos() as u64;
+        self.jitter.add(jitter_ns);
+        self.compute.add(compute_ns as i64);
+        self.record.wake_jitter_ns = jitter_ns;
+        self.record.compute_ns = compute_ns;
+        if !self.log.tick(&self.record) || self.log.dropped() != self.last_dropped_reported {
+            let d = self.log.dropped();
+            if self.log.event(
+                deadline.as_nanos() as u64,
+                Level::Warning,
+                format!("logger queue full: {d} record(s) lost so far"),
+            ) {
+                self.last_dropped_reported = d;
+            }
+        }
+        if self.log.failed() {
+            return Err(Abort::LogFault);
+        }
+        if let Some(p) = self.notifier.watchdog_period()
+            && wake >= self.next_watchdog
+        {
+            self.notifier.watchdog();
+            self.next_watchdog = wake + p;
+        }
+        self.ticks += 1;
+        self.next_tick = n + 1;
+        Ok(more)
+    }
+
+    /// The phase the run is in.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Absolute deadline of tick `n` since the start (integer nanoseconds: no drift).
+    fn deadline_of(&self, n: u64) -> Duration {
+        Duration::from_nanos((self.period.as_nanos() as u64).saturating_mul(n))
+    }
+
+    /// Stops the axes as the result says, logs the ending and the summary.
+    fn finish(mut self, result: Result<(), Abort>) -> (u8, Summary) {
         let deadline = self.clock.now();
         let (exit, ending) = match result {
             Ok(()) => {
@@ -746,9 +843,22 @@ impl<C: Clock> Runner<C> {
         // Write: one frame per controller, both axes; the ack carries the feedback.
         for (i, link) in self.links.iter_mut().enumerate() {
             let (a, b) = (&self.axes[2 * i], &self.axes[2 * i + 1]);
-            let fb = link
-                .move_to([axis_move(&a.last), axis_move(&b.last)])
-                .map_err(|e| Abort::Fault(format!("controller {}: {e}", ["A", "B"][i])))?;
+            let fb = match link.move_to([axis_move(&a.last), axis_move(&b.last)]) {
+                Ok(fb) => fb,
+                // One call without a valid reply after its retries: the next frame carries
+                // absolute targets, so the run goes on; the link counts failed calls in a row
+                // and turns `fault_after` of them into `Fault`, which stops the run.
+                Err(ControllerError::NoReply { attempts }) => {
+                    let m = format!(
+                        "controller {}: no valid reply after {attempts} attempts; going on with the last feedback",
+                        ["A", "B"][i]
+                    );
+                    self.log
+                        .event(deadline.as_nanos() as u64, Level::Warning, m);
+                    continue;
+                }
+                Err(e) => return Err(Abort::Fault(format!("controller {}: {e}", ["A", "B"][i]))),
+            };
             for s in AxisSlot::BOTH {
                 let st = fb.status[s.index()].0;
                 if st & (AxisStatus::LIMIT_MIN | AxisStatus::LIMIT_MAX) != 0 {
@@ -864,8 +974,66 @@ impl<C: Clock> Runner<C> {
     }
 }
 
+/// Connects, then runs the loop to its end.
+fn connect_and_run<C: Clock>(
+    plan: RunPlan,
+    config: &Config,
+    paths: [&str; 2],
+    clock: C,
+    log: &LogSender,
+    flags: Arc<StopFlags>,
+    duration_s: Option<f64>,
+    hook: Option<TickHook>,
+) -> Result<(u8, Summary), (ControllerError, &'static str)> {
+    let mut runner = Runner::connect(plan, config, paths, clock, log.clone(), flags, duration_s)?;
+    if let Some(h) = hook {
+        runner.set_hook(h);
+    }
+    Ok(runner.run())
+}
+
+/// A tick hook that injects each fault of `inject` into its virtual controller once the run
+/// time reaches it, logging an event.
+fn injection_hook(
+    sim: Option<&Simulation>,
+    inject: &[Injection],
+    log: &LogSender,
+) -> Option<TickHook> {
+    let controllers = sim?.controllers.clone();
+    let mut pending = inject.to_vec();
+    let log = log.clone();
+    if pending.is_empty() {
+        return None;
+    }
+    Some(Box::new(move |deadline: Duration| {
+        pending.retain(|i| {
+            if deadline < i.at {
+                return true;
+            }
+            log.event(
+                deadline.as_nanos() as u64,
+                Level::Warning,
+                format!(
+                    "injecting {:?} into controller {}",
+                    i.fault,
+                    ["A", "B"][i.controller]
+                ),
+            );
+            controllers[i.controller].inject(i.fault);
+            false
+        });
+    }))
+}
+
 /// Loads, plans, checks, connects and runs; the whole of `platformd --profile P`.
 pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> {
+    if !opts.inject.is_empty() && !opts.simulate {
+        return Err(InputError::file(
+            &opts.profile,
+            "--inject-fault needs --simulate: faults are injected into the virtual controllers",
+        )
+        .into());
+    }
     if opts.fast && !opts.simulate {
         return Err(InputError::file(
             &opts.profile,
@@ -976,28 +1144,29 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
         format!("plan: {}", plan.kinematics.report()),
     );
     let path_refs = [paths[0].as_str(), paths[1].as_str()];
+    let hook = injection_hook(sim.as_ref(), &opts.inject, &sender);
     let result = if opts.fast {
-        Runner::connect(
+        connect_and_run(
             plan,
             &config,
             path_refs,
             fast_clock,
-            sender.clone(),
+            &sender,
             flags,
             opts.duration_s,
+            hook,
         )
-        .map(|r| r.run())
     } else {
-        Runner::connect(
+        connect_and_run(
             plan,
             &config,
             path_refs,
             RealClock::start(),
-            sender.clone(),
+            &sender,
             flags,
             opts.duration_s,
+            hook,
         )
-        .map(|r| r.run())
     };
     let (exit, mut summary) = match result {
         Ok(x) => x,
@@ -1022,7 +1191,9 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     let outcome = logger.finish();
     if let Some(s) = sim {
         for c in s.controllers {
-            let _ = c.stop();
+            if let Ok(c) = Arc::try_unwrap(c) {
+                let _ = c.stop();
+            }
         }
     }
     match outcome {
