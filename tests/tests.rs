@@ -4,5 +4,6 @@
 
 mod util;
 
-mod stepper_loopback;
+mod daemon_run;
 mod offline;
+mod stepper_loopback;

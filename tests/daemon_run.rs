@@ -1,0 +1,490 @@
+//! The `platformd` daemon end to end: the real binary against its virtual controllers over the
+//! pseudo-terminal loopback, read back from its MCAP log.
+
+use crate::util::{LogContents, files_ending, platformd_bin, read_log, temp_dir, workspace_root};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use stepper::axis::paper_platform;
+
+const TICK_S: f64 = 1.0 / 50.0;
+const PER_TICK_TOPICS: [&str; 6] = [
+    "/ship/motion",
+    "/terminal/motion",
+    "/platform/target",
+    "/platform/command",
+    "/platform/feedback",
+    "/tick",
+];
+const AXES: [&str; 4] = ["level", "lift", "swing", "rotary"];
+
+fn storm() -> PathBuf {
+    workspace_root().join("configs/storm.toml")
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(platformd_bin())
+        .args(args)
+        .output()
+        .expect("platformd runs")
+}
+
+fn only_log(dir: &Path) -> PathBuf {
+    let logs = files_ending(dir, ".mcap");
+    assert_eq!(
+        logs.len(),
+        1,
+        "one complete log in {}: {logs:?}",
+        dir.display()
+    );
+    assert!(
+        files_ending(dir, ".partial").is_empty(),
+        "no partial log left"
+    );
+    logs[0].clone()
+}
+
+fn events(log: &LogContents) -> Vec<String> {
+    log.topic("/events")
+        .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
+        .collect()
+}
+
+// A 120 s --simulate --fast run: every topic present, one message per tick on the per-tick
+// topics, commands within travel, speed and acceleration, feedback equal to the previous
+// command (the virtual controller keeps up), and the plan in the log reproduces the motion.
+#[test]
+fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
+    let dir = temp_dir("daemon_fast_run");
+    let out = run(&[
+        "--profile",
+        storm().to_str().unwrap_or_default(),
+        "--simulate",
+        "--fast",
+        "--duration-s",
+        "120",
+        "--log-dir",
+        dir.to_str().unwrap_or_default(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "exit {:?}\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("parked at neutral") && stdout.contains("jitter p50"),
+        "{stdout}"
+    );
+    let path = only_log(&dir);
+    assert!(
+        stdout.contains(&path.display().to_string()),
+        "summary names the log"
+    );
+    let log = read_log(&path, false);
+    assert!(!log.truncated);
+
+    let ticks = log.topic("/tick").count();
+    // Ramp-in 10 s, 120 s, ramp-out 10 s, at 50 Hz.
+    assert!(ticks >= 6500, "{ticks} ticks");
+    for topic in PER_TICK_TOPICS {
+        assert_eq!(
+            log.topic(topic).count(),
+            ticks,
+            "{topic}: one message per tick"
+        );
+    }
+    assert_eq!(
+        log.topic("/tf").count(),
+        2 * ticks,
+        "/tf: ship and platform each tick"
+    );
+    assert!(log.topic("/events").count() >= 2);
+    let ev = events(&log);
+    assert!(
+        ev.iter().any(|e| e.contains("ramping in"))
+            && ev.iter().any(|e| e.contains("run ended: parked")),
+        "{ev:?}"
+    );
+
+    // Timestamps: one monotonic timeline, one tick apart.
+    let times: Vec<u64> = log.topic("/tick").map(|m| m.log_time_ns).collect();
+    assert!(
+        times.windows(2).all(|w| w[1] - w[0] == 20_000_000),
+        "ticks 20 ms apart on the log timeline"
+    );
+
+    // Commands: within travel, speed and acceleration (one microstep of quantisation slack),
+    // and the feedback with each ack equals the previous tick's command.
+    let platform = paper_platform();
+    for (i, name) in AXES.iter().enumerate() {
+        let axis = platform[i].validate().expect("paper axis");
+        let res = axis.resolution_m_or_rad();
+        let cfg = &platform[i];
+        let cmd: Vec<f64> = log
+            .topic("/platform/command")
+            .map(|m| m.json[*name]["position"].as_f64().expect("position"))
+            .collect();
+        let cmd_usteps: Vec<i64> = log
+            .topic("/platform/command")
+            .map(|m| m.json[*name]["usteps"].as_i64().expect("usteps"))
+            .collect();
+        let fb_usteps: Vec<i64> = log
+            .topic("/platform/feedback")
+            .map(|m| m.json[*name]["usteps"].as_i64().expect("usteps"))
+            .collect();
+        for w in cmd.windows(3) {
+            let v = (w[2] - w[1]) / TICK_S;
+            let a = (w[2] - 2.0 * w[1] + w[0]) / (TICK_S * TICK_S);
+            assert!(
+                v.abs() <= cfg.max_speed_m_or_rad_per_s + res / TICK_S,
+                "{name} speed {v}"
+            );
+            assert!(
+                a.abs() <= cfg.max_accel_m_or_rad_per_s2 + 2.0 * res / (TICK_S * TICK_S),
+                "{name} accel {a}"
+            );
+        }
+        if !cfg.continuous {
+            assert!(
+                cmd.iter()
+                    .all(|&x| x >= cfg.travel_min_m_or_rad - res
+                        && x <= cfg.travel_max_m_or_rad + res),
+                "{name} travel"
+            );
+        }
+        for k in 1..cmd_usteps.len() {
+            assert_eq!(
+                fb_usteps[k],
+                cmd_usteps[k - 1],
+                "{name}: feedback at tick {k} follows the command"
+            );
+        }
+        assert_eq!(
+            *cmd_usteps.last().unwrap_or(&0),
+            axis.neutral_usteps(),
+            "{name} parked at neutral"
+        );
+    }
+
+    // The log alone reproduces the motion: re-plan from the profile text in its metadata and
+    // evaluate at each logged sea time.
+    let profile_text = &log.metadata["profile"]["text"];
+    let profile = platformd::profile::Profile::parse(Path::new("from-log.toml"), profile_text)
+        .expect("logged profile parses");
+    let components = wave::Components::plan(&profile.model).expect("plans");
+    let mut eval = wave::Evaluator::new(&components);
+    let sigma: Vec<f64> = (0..6).map(|i| components.variance(1 + i).sqrt()).collect();
+    let mut compared = 0;
+    for m in log
+        .topic("/ship/motion")
+        .filter(|m| m.json["sea_t_s"].as_f64().unwrap_or(0.0) > 0.0)
+    {
+        let t = m.json["sea_t_s"].as_f64().expect("sea time");
+        let want = eval.evaluate(t);
+        for d in wave::Dof::ALL {
+            let key = format!("{}_{}", d.name(), if d.is_angular() { "rad" } else { "m" });
+            let got = m.json[&key].as_f64().expect("dof");
+            assert!(
+                (got - want.ship.position[d.index()]).abs() <= 1e-9 * sigma[d.index()],
+                "{key} at t = {t}"
+            );
+        }
+        compared += 1;
+    }
+    assert!(compared > 6000, "{compared}");
+    let plan: serde_json::Value =
+        serde_json::from_slice(&log.attachments["plan.json"]).expect("plan attachment is JSON");
+    assert_eq!(plan["seed"], 7);
+    assert_eq!(
+        plan["dof"]["roll"]["amplitude"].as_array().map(Vec::len),
+        Some(components.len())
+    );
+    assert!(plan["scale"]["translation"].as_f64().unwrap_or(0.0) > 0.0);
+}
+
+fn spawn_real_time(dir: &Path, config: &Path) -> Child {
+    Command::new(platformd_bin())
+        .args([
+            "--profile",
+            storm().to_str().unwrap_or_default(),
+            "--config",
+            config.to_str().unwrap_or_default(),
+            "--simulate",
+            "--log-dir",
+            dir.to_str().unwrap_or_default(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("platformd starts")
+}
+
+fn signal(child: &Child, sig: &str) {
+    let ok = Command::new("kill")
+        .args([&format!("-{sig}"), &child.id().to_string()])
+        .status()
+        .expect("kill runs")
+        .success();
+    assert!(ok, "kill -{sig}");
+}
+
+fn wait_for_partial(dir: &Path) {
+    let until = Instant::now() + Duration::from_secs(30);
+    while files_ending(dir, ".partial").is_empty() {
+        assert!(Instant::now() < until, "the daemon started a log");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn short_ramp_config(dir: &Path, ramp_s: f64) -> PathBuf {
+    let p = dir.join("platform.toml");
+    std::fs::write(&p, format!("ramp_s = {ramp_s}\n")).expect("write config");
+    p
+}
+
+// SIGHUP is logged and ignored; SIGTERM mid-run ramps out, parks, exits 0 with a complete log.
+#[test]
+fn sigterm_ramps_out_parks_and_exits_zero() {
+    let dir = temp_dir("daemon_sigterm");
+    let config = short_ramp_config(&dir, 1.0);
+    let child = spawn_real_time(&dir, &config);
+    wait_for_partial(&dir);
+    std::thread::sleep(Duration::from_millis(2500));
+    signal(&child, "HUP");
+    std::thread::sleep(Duration::from_millis(300));
+    signal(&child, "TERM");
+    let out = child.wait_with_output().expect("exits");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = read_log(&only_log(&dir), false);
+    let ev = events(&log);
+    assert!(
+        ev.iter().any(|e| e.contains("SIGHUP received and ignored")),
+        "{ev:?}"
+    );
+    assert!(ev.iter().any(|e| e.contains("stop requested")), "{ev:?}");
+    let phases: Vec<String> = log
+        .topic("/platform/target")
+        .map(|m| m.json["phase"].as_str().unwrap_or_default().to_owned())
+        .collect();
+    assert!(
+        phases.iter().any(|p| p == "ramp_out") && phases.last().map(String::as_str) == Some("park"),
+        "ramped out, then parked"
+    );
+    let last = log
+        .topic("/platform/command")
+        .last()
+        .expect("commands")
+        .json
+        .clone();
+    for (i, a) in AXES.iter().enumerate() {
+        let neutral = paper_platform()[i]
+            .validate()
+            .expect("axis")
+            .neutral_usteps();
+        assert_eq!(
+            last[*a]["usteps"].as_i64(),
+            Some(neutral),
+            "{a} parked at neutral"
+        );
+    }
+}
+
+// A second stop request during the ramp-out stops the axes at once: exit 5, complete log.
+#[test]
+fn second_sigterm_stops_at_once() {
+    let dir = temp_dir("daemon_second_sigterm");
+    let config = short_ramp_config(&dir, 20.0);
+    let child = spawn_real_time(&dir, &config);
+    wait_for_partial(&dir);
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(&child, "TERM");
+    std::thread::sleep(Duration::from_millis(300));
+    signal(&child, "TERM");
+    let out = child.wait_with_output().expect("exits");
+    assert_eq!(
+        out.status.code(),
+        Some(5),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let log = read_log(&only_log(&dir), false);
+    assert!(events(&log).iter().any(|e| e.contains("stopped at once")));
+}
+
+// SIGKILL mid-run: the partial log reads (end magic ignored) up to within a second of the kill.
+#[test]
+fn sigkill_loses_at_most_a_second() {
+    let dir = temp_dir("daemon_sigkill");
+    let config = short_ramp_config(&dir, 1.0);
+    let mut child = spawn_real_time(&dir, &config);
+    wait_for_partial(&dir);
+    std::thread::sleep(Duration::from_millis(3000));
+    let killed_unix_ns = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    child.kill().expect("SIGKILL");
+    let _ = child.wait();
+    assert!(
+        files_ending(&dir, ".mcap").is_empty(),
+        "a killed run leaves no file that looks complete"
+    );
+    let partial = files_ending(&dir, ".partial");
+    assert_eq!(partial.len(), 1);
+    let log = read_log(&partial[0], true);
+    let last = log
+        .topic("/tick")
+        .map(|m| m.log_time_ns)
+        .max()
+        .expect("ticks were logged");
+    let lost_s = (killed_unix_ns as f64 - last as f64) / 1e9;
+    assert!(lost_s < 1.0, "the log ends {lost_s:.3} s before the kill");
+    assert!(log.topic("/tick").count() > 100);
+}
+
+// Bad profiles and configs: exit 2, a message naming the problem, no log file at all.
+#[test]
+fn bad_input_exits_2_and_writes_no_log() {
+    let dir = temp_dir("daemon_bad_input");
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).expect("write");
+        p
+    };
+    let good = std::fs::read_to_string(storm()).expect("storm profile");
+    let cases: Vec<(PathBuf, Option<PathBuf>, bool, &str)> = vec![
+        (
+            write("syntax.toml", "[sea\nwind_speed_mps = 3\n"),
+            None,
+            true,
+            "syntax.toml:1",
+        ),
+        (
+            write(
+                "unknown.toml",
+                &good.replace("[ship]\n", "[ship]\nkeel_depth_m = 2\n"),
+            ),
+            None,
+            true,
+            "keel_depth_m",
+        ),
+        (
+            write(
+                "range.toml",
+                &good.replace("damping = 0.06", "damping = -0.06"),
+            ),
+            None,
+            true,
+            "ship.roll.damping",
+        ),
+        (
+            storm(),
+            Some(write(
+                "port.toml",
+                "[controllers.a]\nport = \"/dev/does-not-exist\"\n",
+            )),
+            false,
+            "/dev/does-not-exist does not exist",
+        ),
+        (
+            storm(),
+            Some(write(
+                "division.toml",
+                "[axes.lift]\nmicrostep_division = 7\n",
+            )),
+            true,
+            "axes.lift.microstep_division",
+        ),
+        (
+            storm(),
+            Some(write("fast-tick.toml", "tick_hz = 1000\n")),
+            true,
+            "tick_hz",
+        ),
+    ];
+    let logs = dir.join("logs");
+    for (profile, config, simulate, needle) in cases {
+        let mut args = vec![
+            "--profile".to_owned(),
+            profile.display().to_string(),
+            "--log-dir".into(),
+            logs.display().to_string(),
+            "--fast".into(),
+            "--duration-s".into(),
+            "1".into(),
+        ];
+        if simulate {
+            args.push("--simulate".into());
+        } else {
+            args.retain(|a| a != "--fast");
+        }
+        if let Some(c) = config {
+            args.extend(["--config".to_owned(), c.display().to_string()]);
+        }
+        let out = Command::new(platformd_bin())
+            .args(&args)
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{needle}: {stderr}");
+        assert!(stderr.contains(needle), "expected '{needle}' in: {stderr}");
+        assert!(
+            !logs.exists() || std::fs::read_dir(&logs).map_or(0, |d| d.count()) == 0,
+            "{needle}: no log written"
+        );
+    }
+}
+
+// An injected controller fault stops all axes (emergency stop), exits 3 and leaves a complete
+// log with the fault event; dropped replies are retransmitted and the run completes.
+#[test]
+fn injected_faults_end_as_documented() {
+    for (fault, code, needle) in [
+        ("a:stall@5", 3, "link fault after 3 failed calls"),
+        ("b:hang-up@5", 3, "disconnected"),
+        ("a:drop@5", 0, "parked at neutral"),
+        ("b:corrupt@5", 0, "parked at neutral"),
+    ] {
+        let dir = temp_dir(&format!("daemon_fault_{}", fault.replace([':', '@'], "_")));
+        let out = run(&[
+            "--profile",
+            storm().to_str().unwrap_or_default(),
+            "--simulate",
+            "--fast",
+            "--duration-s",
+            "10",
+            "--log-dir",
+            dir.to_str().unwrap_or_default(),
+            "--inject-fault",
+            fault,
+        ]);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(code), "{fault}: {stdout}");
+        assert!(stdout.contains(needle), "{fault}: {stdout}");
+        let log = read_log(&only_log(&dir), false);
+        let ev = events(&log);
+        assert!(
+            ev.iter().any(|e| e.contains("injecting")),
+            "{fault}: {ev:?}"
+        );
+        if code == 3 {
+            assert!(
+                ev.iter()
+                    .any(|e| e.contains("emergency stop") && e.contains(needle)),
+                "{fault}: {ev:?}"
+            );
+            // Stopped at once: the run ended well before its 10 s plus ramps.
+            let last = log.topic("/tick").count();
+            assert!(last < 5 * 50 + 10, "{fault}: {last} ticks");
+        } else {
+            assert!(log.topic("/tick").count() > 1000);
+        }
+    }
+}
