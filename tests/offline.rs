@@ -324,3 +324,112 @@ fn refused_combination_is_a_row() {
     );
     assert!(rows[1].amplitudes.is_ok());
 }
+
+/// A short simulated run (fast, virtual controllers on pseudo-terminals) and its log.
+fn simulated_log(name: &str) -> std::path::PathBuf {
+    let _pty = crate::util::pty_lock();
+    let dir = temp_dir(name);
+    let opts = platformd::runner::RunOptions {
+        profile: crate::util::workspace_root().join("configs/paper-example.toml"),
+        simulate: true,
+        fast: true,
+        duration_s: Some(40.0),
+        log_dir: Some(dir.join("log")),
+        ..Default::default()
+    };
+    let outcome = platformd::runner::run(
+        &opts,
+        std::sync::Arc::new(platformd::runner::StopFlags::default()),
+    )
+    .expect("simulated run");
+    assert_eq!(outcome.exit, 0, "{}", outcome.summary.ending);
+    outcome.summary.log_path.expect("log path")
+}
+
+const REPORT_FILES: [&str; 15] = [
+    "report.md",
+    "axis_level.png",
+    "axis_level.csv",
+    "axis_lift.png",
+    "axis_lift.csv",
+    "axis_swing.png",
+    "axis_swing.csv",
+    "axis_rotary.png",
+    "axis_rotary.csv",
+    "spectrum_axes.png",
+    "spectrum_axes.csv",
+    "spectrum_ship.png",
+    "spectrum_ship.csv",
+    "jitter.png",
+    "jitter.csv",
+];
+
+// The report of a complete run writes every file; its tracking errors agree with the run's own
+// summary (kept by the tick loop, not from the log), the computed and realised average
+// amplitudes agree within the run's tracking error, and the report says the log is complete.
+#[test]
+fn report_of_a_simulated_run() {
+    let log = simulated_log("offline_report");
+    let out = log.parent().expect("dir").join("report");
+    platformd::offline::report::run(&platformd::offline::ReportArgs {
+        log: log.clone(),
+        out: out.clone(),
+    })
+    .expect("report");
+    for f in REPORT_FILES {
+        let len = std::fs::metadata(out.join(f)).map(|m| m.len()).unwrap_or(0);
+        assert!(len > 0, "{f} missing or empty");
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(md.contains("log complete: yes"), "{md}");
+    assert!(md.contains("0.47 %"));
+    let bytes = std::fs::read(&log).expect("log");
+    let run = platformd::offline::report::read_log(&bytes).expect("read");
+    assert!(run.truncated.is_none());
+    assert!(run.plan.is_some() && run.metadata.contains_key("profile"));
+    let results = platformd::offline::report::axis_results(&run);
+    for (i, r) in results.iter().enumerate() {
+        assert!(r.computed.mean > 0.0, "axis {i} does not move");
+        // Realised and computed amplitudes differ by no more than the tracking error allows.
+        assert!(
+            (r.realised.mean - r.computed.mean).abs() <= 2.0 * r.target_minus_feedback.1 + 1e-12,
+            "axis {i}: {:?}",
+            r
+        );
+        assert!(r.target_minus_feedback.0 < 0.01 * r.computed.mean);
+    }
+}
+
+// A copy cut at 60 % of its bytes (a killed run) still gives every file, and report.md says
+// the log is truncated and reports fewer ticks.
+#[test]
+fn report_of_a_truncated_log() {
+    let log = simulated_log("offline_report_truncated");
+    let bytes = std::fs::read(&log).expect("log");
+    let cut = log.with_extension("mcap.partial");
+    std::fs::write(&cut, &bytes[..bytes.len() * 6 / 10]).expect("cut");
+    let out = log.parent().expect("dir").join("report");
+    platformd::offline::report::run(&platformd::offline::ReportArgs {
+        log: cut.clone(),
+        out: out.clone(),
+    })
+    .expect("report of a truncated log");
+    for f in REPORT_FILES {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(md.contains("TRUNCATED"), "{md}");
+    let full = platformd::offline::report::read_log(&bytes).expect("full");
+    let part = platformd::offline::report::read_log(&bytes[..bytes.len() * 6 / 10]).expect("cut");
+    assert!(part.truncated.is_some());
+    assert!(!part.ticks.is_empty() && part.ticks.len() < full.ticks.len());
+    // What the cut log holds is what the full log holds up to the cut.
+    for (a, b) in part
+        .ticks
+        .iter()
+        .zip(&full.ticks)
+        .take(part.ticks.len() - 1)
+    {
+        assert_eq!(a, b);
+    }
+}

@@ -140,12 +140,16 @@ impl Chart {
         }
     }
 
+    fn x_in(&self, x: f64) -> bool {
+        x.is_finite() && self.x_range.is_none_or(|(lo, hi)| (lo..=hi).contains(&x))
+    }
+
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
         let mut xs: Vec<f64> = Vec::new();
         let mut ys: Vec<f64> = Vec::new();
         for l in &self.lines {
             for &(x, y) in &l.points {
-                if let (true, Some(y)) = (x.is_finite(), self.y_of(y)) {
+                if let (true, Some(y)) = (self.x_in(x), self.y_of(y)) {
                     xs.push(x);
                     ys.push(y);
                 }
@@ -179,6 +183,12 @@ impl Chart {
                 _ => span(&ys, 0.05),
             },
             None => span(&ys, 0.05),
+        };
+        // A log axis shows at most eight decades below its top.
+        let y = if self.y_log && self.y_range.is_none() {
+            (y.0.max(y.1 - 8.0), y.1)
+        } else {
+            y
         };
         (x, y)
     }
@@ -260,8 +270,8 @@ fn draw_chart<'a>(
         let pts: Vec<(f64, f64)> = l
             .points
             .iter()
-            .filter(|(x, _)| x.is_finite())
-            .filter_map(|&(x, y)| chart.y_of(y).map(|y| (x, y)))
+            .filter(|(x, _)| chart.x_in(*x))
+            .filter_map(|&(x, y)| chart.y_of(y).map(|y| (x, y.max(y0))))
             .collect();
         let style = ShapeStyle::from(&l.color).stroke_width(2);
         let anno = if l.dashed {
@@ -306,7 +316,7 @@ fn draw_chart<'a>(
 /// A tick label: plain decimals for moderate magnitudes, scientific otherwise.
 fn short(v: f64) -> String {
     let a = v.abs();
-    if a == 0.0 {
+    if a < 1e-12 {
         "0".into()
     } else if !(1e-3..1e5).contains(&a) {
         format!("{v:.1e}")

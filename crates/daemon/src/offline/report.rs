@@ -1,6 +1,854 @@
-//! `platformd report` (issue 6; being written).
+//! `platformd report RUN.mcap --out DIR`: judges a run from its log alone (the MCAP file written
+//! by [`crate::log`]).
+//!
+//! Reads every record linearly ([`mcap::read::ChunkFlattener`] with the end magic not required),
+//! so a log cut short by a killed daemon (a `.mcap.partial`, or a copy cut anywhere) gives a
+//! report of the ticks it holds and says it is truncated. Ticks are joined across topics by log
+//! time. Writes into DIR:
+//!
+//! - `axis_{level,lift,swing,rotary}.png/.csv`: target, command and feedback against time, and
+//!   their differences (target - command, command - feedback);
+//! - `spectrum_axes.png/.csv`: Welch estimate of the realised (feedback) motion of each axis
+//!   over that of the computed target, during the `run` phase;
+//! - `spectrum_ship.png/.csv`: Welch estimate of the logged ship motion over the model's
+//!   response spectrum S_C from the plan attachment;
+//! - `jitter.png/.csv`: histogram of the tick's wake-up jitter;
+//! - `report.md`: the summary table (average amplitude of the computed and realised motion per
+//!   axis and their error, RMS tracking errors, limiting), timing, events, and whether the log
+//!   is complete.
+//!
+//! Average amplitudes are those of [`super::amplitude`], on each axis position minus the mean
+//! of its target over the `run` phase; their spread comes from contiguous stretches of the run.
 
-/// Runs `platformd report`.
-pub fn run(_args: &super::ReportArgs) -> anyhow::Result<()> {
-    anyhow::bail!("platformd report is not built yet")
+use super::ReportArgs;
+use super::amplitude::AmplitudeEstimate;
+use super::plot::{Bars, Chart, LegendAt, Line, render};
+use crate::log::AXIS_NAMES;
+use anyhow::Context;
+use mcap::records::Record;
+use rustfft::FftPlanner;
+use rustfft::num_complex::Complex64;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::Path;
+use wave::Dof;
+
+/// Stretches of the run phase that the average amplitude's spread is taken over.
+pub const AMPLITUDE_GROUPS: usize = 8;
+
+/// One tick, joined across topics by log time. SI units (m, rad, s).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TickRow {
+    /// Log time, ns (Unix).
+    pub log_ns: u64,
+    /// Lifecycle phase (`run`, `ramp_in`, ...), empty if the target message is missing.
+    pub phase: String,
+    /// Ship position: surge, sway, heave (m), roll, pitch, yaw (rad); None if not logged.
+    pub ship: Option<[f64; 6]>,
+    /// Axis targets, level, lift, swing, rotary.
+    pub target: Option<[f64; 4]>,
+    /// Axis commands.
+    pub command: Option<[f64; 4]>,
+    /// Whether a planner limit shaped each axis' command.
+    pub limiting: [bool; 4],
+    /// Axis feedback.
+    pub feedback: Option<[f64; 4]>,
+    /// Wake-up jitter, ns.
+    pub wake_jitter_ns: Option<i64>,
+    /// Compute time, ns.
+    pub compute_ns: Option<u64>,
+    /// Ticks skipped so far.
+    pub missed_ticks: Option<u64>,
+}
+
+/// One `/events` message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    /// Log time, ns (Unix).
+    pub log_ns: u64,
+    /// foxglove.Log level (2 info, 3 warning, 4 error).
+    pub level: u8,
+    /// Text.
+    pub message: String,
+}
+
+/// What a log holds.
+#[derive(Debug, Clone, Default)]
+pub struct RunLog {
+    /// Ticks in log-time order.
+    pub ticks: Vec<TickRow>,
+    /// Events in order.
+    pub events: Vec<Event>,
+    /// Metadata records by name (`run`, `profile`, `platform`).
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// The plan attachment (`plan.json`), if present.
+    pub plan: Option<Value>,
+    /// None for a complete log; otherwise why it counts as truncated.
+    pub truncated: Option<String>,
+    /// Messages read.
+    pub messages: u64,
+}
+
+impl RunLog {
+    /// Tick rate from the `run` metadata, Hz.
+    pub fn tick_hz(&self) -> Option<f64> {
+        self.metadata
+            .get("run")
+            .and_then(|m| m.get("tick_hz"))
+            .and_then(|s| s.parse().ok())
+    }
+
+    /// Start of the run (Unix ns) from the metadata, else the first tick's log time.
+    pub fn start_ns(&self) -> u64 {
+        self.metadata
+            .get("run")
+            .and_then(|m| m.get("start_unix_ns"))
+            .and_then(|s| s.parse().ok())
+            .or_else(|| self.ticks.first().map(|t| t.log_ns))
+            .unwrap_or(0)
+    }
+}
+
+fn arr4(v: &Value, key: &str) -> Option<[f64; 4]> {
+    let mut out = [0.0; 4];
+    for (i, a) in AXIS_NAMES.iter().enumerate() {
+        out[i] = v.get(a)?.get(key)?.as_f64()?;
+    }
+    Some(out)
+}
+
+/// Reads a log from its bytes. Never fails on a damaged tail: reading stops at the first
+/// unreadable record and the log is marked truncated.
+pub fn read_log(bytes: &[u8]) -> anyhow::Result<RunLog> {
+    let options = mcap::read::Options::IgnoreEndMagic.into();
+    let reader =
+        mcap::read::ChunkFlattener::new_with_options(bytes, options).context("not an MCAP file")?;
+    let mut log = RunLog::default();
+    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    let mut rows: BTreeMap<u64, TickRow> = BTreeMap::new();
+    let mut data_end = false;
+    let mut footer = false;
+    for record in reader {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                log.truncated = Some(format!("the file stops in the middle of a record ({e})"));
+                break;
+            }
+        };
+        match record {
+            Record::Channel(c) => {
+                topics.insert(c.id, c.topic);
+            }
+            Record::Metadata(m) => {
+                log.metadata.insert(m.name, m.metadata);
+            }
+            Record::Attachment { header, data, .. } if header.name == "plan.json" => {
+                log.plan = serde_json::from_slice(&data).ok();
+            }
+            Record::DataEnd(_) => data_end = true,
+            Record::Footer(_) => footer = true,
+            Record::Message { header, data } => {
+                log.messages += 1;
+                let Some(topic) = topics.get(&header.channel_id) else {
+                    continue;
+                };
+                let Ok(v) = serde_json::from_slice::<Value>(&data) else {
+                    continue;
+                };
+                let t = header.log_time;
+                let row = || TickRow {
+                    log_ns: t,
+                    ..TickRow::default()
+                };
+                match topic.as_str() {
+                    "/ship/motion" => {
+                        let mut p = [0.0; 6];
+                        let mut ok = true;
+                        for d in Dof::ALL {
+                            let suffix = if d.is_angular() { "_rad" } else { "_m" };
+                            match v
+                                .get(format!("{}{suffix}", d.name()))
+                                .and_then(Value::as_f64)
+                            {
+                                Some(x) => p[d.index()] = x,
+                                None => ok = false,
+                            }
+                        }
+                        if ok {
+                            rows.entry(t).or_insert_with(row).ship = Some(p);
+                        }
+                    }
+                    "/platform/target" => {
+                        let r = rows.entry(t).or_insert_with(row);
+                        r.target = arr4(&v, "position");
+                        r.phase = v
+                            .get("phase")
+                            .and_then(Value::as_str)
+                            .unwrap_or_default()
+                            .to_owned();
+                    }
+                    "/platform/command" => {
+                        let r = rows.entry(t).or_insert_with(row);
+                        r.command = arr4(&v, "position");
+                        if let Some(l) = arr4(&v, "limiting") {
+                            r.limiting = l.map(|x| x != 0.0);
+                        }
+                    }
+                    "/platform/feedback" => {
+                        rows.entry(t).or_insert_with(row).feedback = arr4(&v, "position");
+                    }
+                    "/tick" => {
+                        let r = rows.entry(t).or_insert_with(row);
+                        r.wake_jitter_ns = v.get("wake_jitter_ns").and_then(Value::as_i64);
+                        r.compute_ns = v.get("compute_ns").and_then(Value::as_u64);
+                        r.missed_ticks = v.get("missed_ticks").and_then(Value::as_u64);
+                    }
+                    "/events" => log.events.push(Event {
+                        log_ns: t,
+                        level: v.get("level").and_then(Value::as_u64).unwrap_or(0) as u8,
+                        message: v
+                            .get("message")
+                            .and_then(Value::as_str)
+                            .unwrap_or_default()
+                            .to_owned(),
+                    }),
+                    _ => {}
+                }
+            }
+            _ => {}
+        }
+    }
+    if log.truncated.is_none() && !(data_end && footer) {
+        log.truncated = Some(if data_end {
+            "the file has no footer (summary missing)".into()
+        } else {
+            "the file ends before its data-end record: the run was cut short (a killed daemon leaves NAME.mcap.partial)".into()
+        });
+    }
+    // A tick is complete when its target, command and feedback all arrived (a cut may leave the
+    // last one partial).
+    log.ticks = rows.into_values().collect();
+    Ok(log)
+}
+
+/// Welch estimate of the one-sided power spectral density of `x` sampled at `rate_hz`, per
+/// rad/s (so sum S dw = variance): Hann window, segments of `segment` samples (a power of two
+/// is fastest), 50 % overlap, each segment's mean removed. Returns (w_k rad/s, S_k) for
+/// k = 1 .. segment / 2.
+pub fn welch(x: &[f64], rate_hz: f64, segment: usize) -> Vec<(f64, f64)> {
+    let l = segment.min(x.len());
+    if l < 4 {
+        return Vec::new();
+    }
+    let window: Vec<f64> = (0..l)
+        .map(|n| 0.5 - 0.5 * (2.0 * PI * n as f64 / l as f64).cos())
+        .collect();
+    let w2: f64 = window.iter().map(|w| w * w).sum();
+    let fft = FftPlanner::<f64>::new().plan_fft_forward(l);
+    let mut acc = vec![0.0; l / 2 + 1];
+    let mut segments = 0usize;
+    let mut start = 0usize;
+    let mut buf = vec![Complex64::new(0.0, 0.0); l];
+    while start + l <= x.len() {
+        let seg = &x[start..start + l];
+        let mean = seg.iter().sum::<f64>() / l as f64;
+        for n in 0..l {
+            buf[n] = Complex64::new((seg[n] - mean) * window[n], 0.0);
+        }
+        fft.process(&mut buf);
+        for (k, a) in acc.iter_mut().enumerate() {
+            *a += buf[k].norm_sqr();
+        }
+        segments += 1;
+        start += l / 2;
+    }
+    let dt = 1.0 / rate_hz;
+    // Two-sided density per Hz: |X|^2 dt / sum w^2; one-sided doubles it; per rad/s divides by
+    // 2 pi.
+    let scale = 2.0 * dt / (w2 * segments as f64) / (2.0 * PI);
+    (1..=l / 2)
+        .map(|k| {
+            let s = acc[k] * scale * if k == l / 2 { 0.5 } else { 1.0 };
+            (2.0 * PI * k as f64 * rate_hz / l as f64, s)
+        })
+        .collect()
+}
+
+/// Frequency resolution the Welch segment aims at, rad/s: the model's bin width in the paper's
+/// band (0.01 rad/s), so the estimate resolves the spectrum it is compared with.
+pub const WELCH_RESOLUTION_RAD_S: f64 = 0.01;
+
+/// The Welch segment for `n` samples at `rate_hz`: the shortest power of two whose resolution
+/// 2 pi rate / L is at most [`WELCH_RESOLUTION_RAD_S`] (more segments average more), or, for a
+/// run too short for that, the longest power of two that fits (at least 16 samples).
+pub fn welch_segment(n: usize, rate_hz: f64) -> usize {
+    let mut l = 16usize;
+    while l * 2 <= n && 2.0 * PI * rate_hz / l as f64 > WELCH_RESOLUTION_RAD_S {
+        l *= 2;
+    }
+    l
+}
+
+fn rms(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut s, mut n, mut peak) = (0.0, 0usize, 0.0f64);
+    for x in v {
+        s += x * x;
+        n += 1;
+        peak = peak.max(x.abs());
+    }
+    if n == 0 {
+        (f64::NAN, f64::NAN)
+    } else {
+        ((s / n as f64).sqrt(), peak)
+    }
+}
+
+/// Per-axis result of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisResult {
+    /// Average amplitude of the computed target over the run phase (m or rad).
+    pub computed: AmplitudeEstimate,
+    /// Average amplitude of the realised (feedback) motion over the run phase.
+    pub realised: AmplitudeEstimate,
+    /// RMS and peak of target - command over all ticks.
+    pub target_minus_command: (f64, f64),
+    /// RMS and peak of command - feedback.
+    pub command_minus_feedback: (f64, f64),
+    /// RMS and peak of target - feedback.
+    pub target_minus_feedback: (f64, f64),
+    /// Ticks whose command a planner limit shaped.
+    pub limiting_ticks: usize,
+    /// Runs of consecutive limiting ticks.
+    pub limiting_events: usize,
+}
+
+impl AxisResult {
+    /// (realised - computed) / computed average amplitude, %; NaN for a still axis.
+    pub fn amplitude_error_pct(&self) -> f64 {
+        if self.computed.mean == 0.0 {
+            f64::NAN
+        } else {
+            100.0 * (self.realised.mean - self.computed.mean) / self.computed.mean
+        }
+    }
+}
+
+/// One tick's target and command with the feedback that realised them.
+type Aligned<'a> = (&'a TickRow, [f64; 4], [f64; 4], [f64; 4]);
+
+/// Each tick's target and command paired with the feedback logged at the next tick: the ack of
+/// tick n + 1's frame reports where tick n's command put the axis (`runner.rs`). The last tick,
+/// and any tick missing one of the three, is left out.
+pub fn aligned(log: &RunLog) -> Vec<Aligned<'_>> {
+    log.ticks
+        .windows(2)
+        .filter_map(|w| Some((&w[0], w[0].target?, w[0].command?, w[1].feedback?)))
+        .collect()
+}
+
+/// The per-axis results of `log`.
+pub fn axis_results(log: &RunLog) -> [AxisResult; 4] {
+    let full = aligned(log);
+    std::array::from_fn(|i| {
+        let run: Vec<_> = full.iter().filter(|r| r.0.phase == "run").collect();
+        let reference = if run.is_empty() {
+            0.0
+        } else {
+            run.iter().map(|r| r.1[i]).sum::<f64>() / run.len() as f64
+        };
+        let target: Vec<f64> = run.iter().map(|r| r.1[i] - reference).collect();
+        let feedback: Vec<f64> = run.iter().map(|r| r.3[i] - reference).collect();
+        let mut events = 0;
+        let mut prev = false;
+        let mut ticks = 0;
+        for t in &log.ticks {
+            let l = t.limiting[i];
+            ticks += usize::from(l);
+            events += usize::from(l && !prev);
+            prev = l;
+        }
+        AxisResult {
+            computed: AmplitudeEstimate::from_series(&target, AMPLITUDE_GROUPS),
+            realised: AmplitudeEstimate::from_series(&feedback, AMPLITUDE_GROUPS),
+            target_minus_command: rms(full.iter().map(|r| r.1[i] - r.2[i])),
+            command_minus_feedback: rms(full.iter().map(|r| r.2[i] - r.3[i])),
+            target_minus_feedback: rms(full.iter().map(|r| r.1[i] - r.3[i])),
+            limiting_ticks: ticks,
+            limiting_events: events,
+        }
+    })
+}
+
+/// Display unit and factor from SI for an axis: mm for level and lift, deg for swing, rotary.
+fn axis_unit(i: usize) -> (&'static str, f64) {
+    if i < 2 {
+        ("mm", 1e3)
+    } else {
+        ("deg", 180.0 / PI)
+    }
+}
+
+fn fmt_pct(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:+.3} %")
+    } else {
+        "n/a".into()
+    }
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1;
+    sorted[i]
+}
+
+fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Writes the report of `log` (read from `source`) into `out`; returns report.md's text.
+pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> anyhow::Result<String> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let start = log.start_ns();
+    let t_of = |t: &TickRow| (t.log_ns.saturating_sub(start)) as f64 * 1e-9;
+    let rate = log.tick_hz().unwrap_or_else(|| {
+        let n = log.ticks.len();
+        if n > 1 {
+            (n - 1) as f64 / (t_of(&log.ticks[n - 1]) - t_of(&log.ticks[0])).max(1e-9)
+        } else {
+            1.0
+        }
+    });
+    let full = aligned(log);
+    let results = axis_results(log);
+
+    // Per-axis time series.
+    for (i, name) in AXIS_NAMES.iter().enumerate() {
+        let (unit, k) = axis_unit(i);
+        let si = if i < 2 { "m" } else { "rad" };
+        let mut csv = format!(
+            "t_s,phase,target_{si},command_{si},feedback_{si},target_minus_command_{si},command_minus_feedback_{si}\n"
+        );
+        let mut series: [Vec<(f64, f64)>; 5] = Default::default();
+        for (t, a, b, c) in &full {
+            let ts = t_of(t);
+            let _ = writeln!(
+                csv,
+                "{ts},{},{},{},{},{:e},{:e}",
+                t.phase,
+                a[i],
+                b[i],
+                c[i],
+                a[i] - b[i],
+                b[i] - c[i]
+            );
+            series[0].push((ts, a[i] * k));
+            series[1].push((ts, b[i] * k));
+            series[2].push((ts, c[i] * k));
+            series[3].push((ts, (a[i] - b[i]) * k));
+            series[4].push((ts, (b[i] - c[i]) * k));
+        }
+        write_file(&out.join(format!("axis_{name}.csv")), &csv)?;
+        let [s0, s1, s2, s3, s4] = series;
+        let top = Chart {
+            title: format!("{name} axis: target, command and feedback"),
+            x_label: "time since start (s)".into(),
+            y_label: format!("{name} position ({unit})"),
+            lines: vec![
+                Line::new("target (model)", s0, 0),
+                Line::new("command (planner)", s1, 1).dashed(),
+                Line::new("feedback (reported at the next tick)", s2, 2),
+            ],
+            ..Chart::default()
+        };
+        let bottom = Chart {
+            title: format!("{name} axis: tracking differences"),
+            x_label: "time since start (s)".into(),
+            y_label: format!("difference ({unit})"),
+            lines: vec![
+                Line::new("target − command", s3, 3),
+                Line::new("command − feedback", s4, 4),
+            ],
+            ..Chart::default()
+        };
+        render(
+            &out.join(format!("axis_{name}.png")),
+            1200,
+            1000,
+            &[top, bottom],
+        )?;
+    }
+
+    // Axis spectra: realised over computed, run phase.
+    let run: Vec<_> = full.iter().filter(|r| r.0.phase == "run").collect();
+    let segment = welch_segment(run.len(), rate);
+    let mut spectra_csv = String::from("axis,omega_rad_s,target_psd,feedback_psd\n");
+    let mut charts = Vec::new();
+    for (i, name) in AXIS_NAMES.iter().enumerate() {
+        let target: Vec<f64> = run.iter().map(|r| r.1[i]).collect();
+        let feedback: Vec<f64> = run.iter().map(|r| r.3[i]).collect();
+        let st = welch(&target, rate, segment);
+        let sf = welch(&feedback, rate, segment);
+        for (a, b) in st.iter().zip(&sf) {
+            let _ = writeln!(spectra_csv, "{name},{},{:e},{:e}", a.0, a.1, b.1);
+        }
+        let si = if i < 2 { "m²·s" } else { "rad²·s" };
+        charts.push(Chart {
+            title: format!(
+                "{name}: spectrum of the realised motion over the computed target (Welch)"
+            ),
+            x_label: "frequency ω (rad/s)".into(),
+            y_label: format!("PSD ({si})"),
+            lines: vec![
+                Line::new("computed target", st, 0),
+                Line::new("realised (feedback)", sf, 3).dashed(),
+            ],
+            y_log: true,
+            x_range: Some((0.0, 1.5)),
+            ..Chart::default()
+        });
+    }
+    write_file(&out.join("spectrum_axes.csv"), &spectra_csv)?;
+    render(&out.join("spectrum_axes.png"), 1200, 1800, &charts)?;
+
+    // Ship spectra: logged over the model's S_C (plan attachment).
+    let ship: Vec<[f64; 6]> = log
+        .ticks
+        .iter()
+        .filter(|t| t.phase == "run")
+        .filter_map(|t| t.ship)
+        .collect();
+    let seg_ship = welch_segment(ship.len(), rate);
+    let mut ship_csv = String::from("dof,source,omega_rad_s,psd\n");
+    let mut charts = Vec::new();
+    for d in Dof::ALL {
+        let x: Vec<f64> = ship.iter().map(|p| p[d.index()]).collect();
+        let est = welch(&x, rate, seg_ship);
+        for (w, s) in &est {
+            let _ = writeln!(ship_csv, "{},welch,{w},{s:e}", d.name());
+        }
+        let model: Vec<(f64, f64)> = log
+            .plan
+            .as_ref()
+            .and_then(|p| p.get("dof")?.get(d.name()))
+            .map(|v| {
+                let num = |k: &str| -> Vec<f64> {
+                    v.get(k)
+                        .and_then(Value::as_array)
+                        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+                        .unwrap_or_default()
+                };
+                num("omega_rad_s").into_iter().zip(num("s_c")).collect()
+            })
+            .unwrap_or_default();
+        for (w, s) in &model {
+            let _ = writeln!(ship_csv, "{},model,{w},{s:e}", d.name());
+        }
+        let unit = if d.is_angular() { "rad²·s" } else { "m²·s" };
+        charts.push(Chart {
+            title: format!(
+                "ship {}: logged motion (Welch) over the model's S_C",
+                d.name()
+            ),
+            x_label: "frequency ω (rad/s)".into(),
+            y_label: format!("PSD ({unit})"),
+            lines: vec![
+                Line::new("model S_C (plan)", model, 0).with_markers(),
+                Line::new("logged (Welch)", est, 3),
+            ],
+            y_log: true,
+            x_range: Some((0.0, 1.0)),
+            legend: LegendAt::UpperRight,
+            ..Chart::default()
+        });
+    }
+    write_file(&out.join("spectrum_ship.csv"), &ship_csv)?;
+    render(&out.join("spectrum_ship.png"), 1200, 2400, &charts)?;
+
+    // Jitter histogram, us.
+    let mut jitter: Vec<f64> = log
+        .ticks
+        .iter()
+        .filter_map(|t| t.wake_jitter_ns)
+        .map(|ns| ns as f64 * 1e-3)
+        .collect();
+    jitter.sort_by(f64::total_cmp);
+    let mut compute: Vec<f64> = log
+        .ticks
+        .iter()
+        .filter_map(|t| t.compute_ns)
+        .map(|ns| ns as f64 * 1e-3)
+        .collect();
+    compute.sort_by(f64::total_cmp);
+    let (lo, hi) = match (jitter.first(), jitter.last()) {
+        (Some(&a), Some(&b)) if b > a => (a, b),
+        (Some(&a), _) => (a - 1.0, a + 1.0),
+        _ => (0.0, 1.0),
+    };
+    let bins = 60usize;
+    let width = (hi - lo) / bins as f64;
+    let edges: Vec<f64> = (0..=bins).map(|i| lo + i as f64 * width).collect();
+    let mut counts = vec![0.0; bins];
+    for &j in &jitter {
+        let b = (((j - lo) / width) as usize).min(bins - 1);
+        counts[b] += 1.0;
+    }
+    let mut jcsv = String::from("bin_lo_us,bin_hi_us,ticks\n");
+    for b in 0..bins {
+        let _ = writeln!(jcsv, "{},{},{}", edges[b], edges[b + 1], counts[b]);
+    }
+    write_file(&out.join("jitter.csv"), &jcsv)?;
+    render(
+        &out.join("jitter.png"),
+        1200,
+        720,
+        &[Chart {
+            title: format!("Tick wake-up jitter ({} ticks)", jitter.len()),
+            x_label: "wake-up time minus deadline (µs)".into(),
+            y_label: "ticks".into(),
+            bars: Some(Bars {
+                label: "ticks per bin".into(),
+                edges,
+                counts,
+            }),
+            ..Chart::default()
+        }],
+    )?;
+
+    // report.md
+    let mut md = String::new();
+    let _ = writeln!(md, "# Run report\n");
+    let run_meta = log.metadata.get("run");
+    let meta = |k: &str| {
+        run_meta
+            .and_then(|m| m.get(k))
+            .cloned()
+            .unwrap_or_else(|| "?".into())
+    };
+    let _ = writeln!(md, "- log: `{}`", source.display());
+    match &log.truncated {
+        None => {
+            let _ = writeln!(md, "- log complete: yes");
+        }
+        Some(why) => {
+            let _ = writeln!(
+                md,
+                "- **log TRUNCATED**: {why}. This report covers the {} ticks it holds.",
+                log.ticks.len()
+            );
+        }
+    }
+    let _ = writeln!(
+        md,
+        "- profile `{}`, seed {}, mode {}, tick rate {} Hz, platformd {}",
+        meta("profile_name"),
+        meta("seed"),
+        meta("mode"),
+        meta("tick_hz"),
+        meta("version")
+    );
+    let dur = log.ticks.last().map(t_of).unwrap_or(0.0);
+    let _ = writeln!(
+        md,
+        "- {} ticks over {dur:.2} s ({} in the `run` phase, {} with target, command and the next tick's feedback), {} messages",
+        log.ticks.len(),
+        run.len(),
+        full.len(),
+        log.messages
+    );
+    if let Some(m) = log.ticks.iter().rev().find_map(|t| t.missed_ticks) {
+        let _ = writeln!(md, "- missed ticks: {m}");
+    }
+    let _ = writeln!(md, "\n## Summary per axis\n");
+    let _ = writeln!(
+        md,
+        "Average amplitude: mean half crest-to-trough height between zero up-crossings (docs/offline.md), over the `run` phase, of each position minus the mean of its target; ± is its standard error from {AMPLITUDE_GROUPS} stretches. Error = (realised - computed) / computed. The feedback logged with a tick is where the previous tick's command put the axis (the ack reports the position on arrival), so each tick's target and command are compared with the next tick's feedback.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| axis | unit | computed avg amp | realised avg amp | avg amp error | waves | RMS target−command | RMS command−feedback | RMS target−feedback | peak target−feedback | limiting ticks | limiting events |"
+    );
+    let _ = writeln!(md, "|{}", "---|".repeat(12));
+    let mut worst = f64::NAN;
+    for (i, name) in AXIS_NAMES.iter().enumerate() {
+        let r = &results[i];
+        let (unit, k) = axis_unit(i);
+        let e = r.amplitude_error_pct();
+        if e.is_finite() {
+            worst = if worst.is_nan() {
+                e.abs()
+            } else {
+                worst.max(e.abs())
+            };
+        }
+        let pm = |a: &AmplitudeEstimate| {
+            if a.std_error.is_finite() {
+                format!("{:.4} ± {:.4}", a.mean * k, a.std_error * k)
+            } else {
+                format!("{:.4}", a.mean * k)
+            }
+        };
+        let _ = writeln!(
+            md,
+            "| {name} | {unit} | {} | {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.5} | {} | {} |",
+            pm(&r.computed),
+            pm(&r.realised),
+            fmt_pct(e),
+            r.computed.waves,
+            r.target_minus_command.0 * k,
+            r.command_minus_feedback.0 * k,
+            r.target_minus_feedback.0 * k,
+            r.target_minus_feedback.1 * k,
+            r.limiting_ticks,
+            r.limiting_events
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nThe paper reports an average error of the wave amplitude under 0.47 %. This run: {}.",
+        if worst.is_finite() {
+            format!(
+                "largest average-amplitude error {worst:.3} % over the moving axes ({})",
+                if worst < 0.47 {
+                    "within the paper's figure"
+                } else {
+                    "above the paper's figure"
+                }
+            )
+        } else {
+            "no complete wave in the `run` phase, so no average amplitude (run longer)".into()
+        }
+    );
+    let _ = writeln!(md, "\n## Timing\n");
+    let _ = writeln!(
+        md,
+        "| quantity | p50 (µs) | p99 (µs) | max (µs) |\n|---|---|---|---|\n| wake-up jitter | {:.1} | {:.1} | {:.1} |\n| compute | {:.1} | {:.1} | {:.1} |",
+        quantile(&jitter, 0.5),
+        quantile(&jitter, 0.99),
+        jitter.last().copied().unwrap_or(f64::NAN),
+        quantile(&compute, 0.5),
+        quantile(&compute, 0.99),
+        compute.last().copied().unwrap_or(f64::NAN)
+    );
+    let _ = writeln!(md, "\n## Events\n");
+    let count = |l: u8| log.events.iter().filter(|e| e.level == l).count();
+    let _ = writeln!(
+        md,
+        "{} events: {} info, {} warnings, {} errors.\n",
+        log.events.len(),
+        count(2),
+        count(3),
+        log.events.iter().filter(|e| e.level >= 4).count()
+    );
+    for e in log.events.iter().take(40) {
+        let level = match e.level {
+            0..=2 => "info",
+            3 => "warning",
+            _ => "error",
+        };
+        let t = e.log_ns.saturating_sub(start) as f64 * 1e-9;
+        let _ = writeln!(md, "- {t:.3} s {level}: {}", e.message);
+    }
+    if log.events.len() > 40 {
+        let _ = writeln!(md, "- ... {} more", log.events.len() - 40);
+    }
+    let _ = writeln!(md, "\n## Files\n");
+    for (f, what) in [
+        (
+            "axis_{level,lift,swing,rotary}.png/.csv",
+            "target, command, feedback and differences against time",
+        ),
+        (
+            "spectrum_axes.png/.csv",
+            "Welch PSD of realised over computed axis motion, run phase",
+        ),
+        (
+            "spectrum_ship.png/.csv",
+            "Welch PSD of the logged ship motion over the model's S_C",
+        ),
+        ("jitter.png/.csv", "wake-up jitter histogram"),
+    ] {
+        let _ = writeln!(md, "- `{f}`: {what}");
+    }
+    let _ = writeln!(
+        md,
+        "\nWelch: Hann window, 50 % overlap, segments of {segment} ticks ({:.1} s, resolution {:.3} rad/s).",
+        segment as f64 / rate,
+        2.0 * PI * rate / segment as f64
+    );
+    write_file(&out.join("report.md"), &md)?;
+    Ok(md)
+}
+
+/// Runs `platformd report RUN.mcap --out DIR`.
+pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
+    let bytes = std::fs::read(&args.log).map_err(|e| {
+        crate::input::InputError::file(&args.log, format!("cannot read the log: {e}"))
+    })?;
+    let log = read_log(&bytes)
+        .map_err(|e| crate::input::InputError::file(&args.log, format!("{e:#}")))?;
+    if log.ticks.is_empty() {
+        return Err(crate::input::InputError::file(
+            &args.log,
+            "the log holds no tick: nothing to report",
+        )
+        .into());
+    }
+    write_report(&log, &args.log, &args.out)?;
+    eprintln!(
+        "wrote report{} to {}",
+        if log.truncated.is_some() {
+            " (log truncated)"
+        } else {
+            ""
+        },
+        args.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Parseval for a sinusoid: the Welch density integrates to A^2 / 2, and peaks at its
+    // frequency.
+    #[test]
+    fn welch_of_a_sinusoid() {
+        let (a, w, rate) = (0.3, 2.0, 50.0);
+        let x: Vec<f64> = (0..20_000)
+            .map(|n| a * (w * n as f64 / rate).sin())
+            .collect();
+        let s = welch(&x, rate, 2048);
+        let dw = s[1].0 - s[0].0;
+        let var: f64 = s.iter().map(|p| p.1 * dw).sum();
+        assert!((var - a * a / 2.0).abs() < 0.01 * a * a / 2.0, "{var}");
+        let peak = s
+            .iter()
+            .copied()
+            .fold((0.0, 0.0), |m, p| if p.1 > m.1 { p } else { m });
+        assert!((peak.0 - w).abs() <= dw, "{peak:?}");
+    }
+
+    #[test]
+    fn segment_choice() {
+        // Short runs: the longest power of two that fits.
+        assert_eq!(welch_segment(100, 50.0), 64);
+        assert_eq!(welch_segment(2500, 50.0), 2048);
+        // An hour at 50 Hz: 2 pi 50 / L <= 0.01 needs L >= 31416, so 32768 (about 10 segments).
+        assert_eq!(welch_segment(180_000, 50.0), 32_768);
+    }
+
+    #[test]
+    fn garbage_is_not_a_log() {
+        // Not an MCAP file: nothing is read and the log says why it stops.
+        let l = read_log(b"not an mcap file at all").expect("read");
+        assert!(l.ticks.is_empty() && l.messages == 0);
+        assert!(l.truncated.is_some_and(|w| w.contains("middle of a record")));
+    }
 }
