@@ -56,12 +56,18 @@ fn steady_state_ticks_do_not_allocate() {
     use platformd::runner::{FastClock, Runner, Simulation, StopFlags};
 
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let profile = platformd::profile::Profile::load(&root.join("configs/storm.toml")).expect("profile");
+    let profile =
+        platformd::profile::Profile::load(&root.join("configs/storm.toml")).expect("profile");
     let config = Config::builtin();
     let plan = platformd::run_plan::RunPlan::new(profile, config.platform.clone()).expect("plan");
-    let axes = config.platform.axes.each_ref().map(|a| a.validate().expect("axis"));
+    let axes = config
+        .platform
+        .axes
+        .each_ref()
+        .map(|a| a.validate().expect("axis"));
     let clock = FastClock::default();
-    let sim = Simulation::start(&axes, Some(clock.controller_clock())).expect("virtual controllers");
+    let sim =
+        Simulation::start(&axes, Some(clock.controller_clock())).expect("virtual controllers");
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("alloc_test");
     let _ = std::fs::remove_dir_all(&dir);
     let info = RunInfo {
@@ -75,11 +81,19 @@ fn steady_state_ticks_do_not_allocate() {
         mode: "simulate-fast",
     };
     // Room for every record of the test, so a slow logger cannot make the tick report a loss.
-    let logger = Logger::start(&dir, info, 20_000).expect("logger");
+    let logger = Logger::start(&dir, info, 20_000, false).expect("logger");
     let paths = [sim.paths[0].as_str(), sim.paths[1].as_str()];
-    let mut runner = Runner::connect(plan, &config, paths, clock, logger.sender().clone(), Arc::new(StopFlags::default()), None)
-        .map_err(|(e, w)| format!("{w}: {e}"))
-        .expect("connect");
+    let mut runner = Runner::connect(
+        plan,
+        &config,
+        paths,
+        clock,
+        logger.sender().clone(),
+        Arc::new(StopFlags::default()),
+        None,
+    )
+    .map_err(|(e, w)| format!("{w}: {e}"))
+    .expect("connect");
     // Warm up past the start move and the ramp-in (state changes log events, which allocate).
     while runner.phase() != Phase::Run {
         assert!(runner.step().expect("tick"), "still running");

@@ -488,3 +488,91 @@ fn injected_faults_end_as_documented() {
         }
     }
 }
+
+// Under systemd (NOTIFY_SOCKET and WATCHDOG_USEC set) the daemon sends READY=1 when motion
+// starts, STATUS= updates, WATCHDOG=1 from the tick loop and STOPPING=1; the order is checked.
+#[test]
+fn speaks_the_systemd_notify_protocol() {
+    use std::os::unix::net::UnixDatagram;
+    let dir = temp_dir("daemon_notify");
+    let sock_path = dir.join("notify.sock");
+    let sock = UnixDatagram::bind(&sock_path).expect("bind notify socket");
+    sock.set_read_timeout(Some(Duration::from_secs(20)))
+        .expect("timeout");
+    let child = Command::new(platformd_bin())
+        .args([
+            "--profile",
+            storm().to_str().unwrap_or_default(),
+            "--simulate",
+            "--fast",
+            "--duration-s",
+            "5",
+            "--log-dir",
+            dir.to_str().unwrap_or_default(),
+        ])
+        .env("NOTIFY_SOCKET", &sock_path)
+        .env("WATCHDOG_USEC", "1000000")
+        .stdout(Stdio::null())
+        .spawn()
+        .expect("starts");
+    // Read as systemd does, while the daemon runs.
+    let reader = std::thread::spawn(move || {
+        let mut got = Vec::new();
+        let mut buf = [0u8; 4096];
+        while let Ok(n) = sock.recv(&mut buf) {
+            let m = String::from_utf8_lossy(&buf[..n]).into_owned();
+            let last = m.contains("STOPPING=1");
+            got.push(m);
+            if last {
+                break;
+            }
+        }
+        got
+    });
+    let out = child.wait_with_output().expect("exits");
+    assert!(out.status.success());
+    let got = reader.join().expect("reader");
+    let first = |needle: &str| {
+        got.iter()
+            .position(|m| m.contains(needle))
+            .unwrap_or_else(|| panic!("no {needle} in {got:?}"))
+    };
+    let (status, ready, watchdog, stopping) = (
+        first("STATUS=moving to the start pose"),
+        first("READY=1"),
+        first("WATCHDOG=1"),
+        first("STOPPING=1"),
+    );
+    assert!(status < ready && ready < stopping, "{got:?}");
+    assert!(watchdog < stopping);
+    // 5 s + 20 s of ramps at a ping every 0.5 s of (simulated) loop time.
+    let pings = got.iter().filter(|m| m.as_str() == "WATCHDOG=1").count();
+    assert!(pings >= 40, "{pings} watchdog pings");
+}
+
+// The shipped unit: Type=notify with a watchdog, restart on failure, a dedicated user in
+// dialout, serial devices reachable (DeviceAllow, no PrivateDevices), a state directory.
+#[test]
+fn shipped_systemd_unit_has_the_required_settings() {
+    let unit =
+        std::fs::read_to_string(workspace_root().join("configs/platformd.service")).expect("unit");
+    let has = |line: &str| unit.lines().any(|l| l.trim() == line);
+    for line in [
+        "Type=notify",
+        "Restart=on-failure",
+        "SupplementaryGroups=dialout",
+        "User=platformd",
+        "StateDirectory=platformd",
+        "DeviceAllow=char-ttyUSB rw",
+        "RestartPreventExitStatus=2",
+    ] {
+        assert!(has(line), "missing {line}");
+    }
+    assert!(unit.lines().any(|l| l.starts_with("WatchdogSec=")));
+    assert!(
+        !unit
+            .lines()
+            .any(|l| l.trim_start().starts_with("PrivateDevices=")),
+        "PrivateDevices would hide the serial ports"
+    );
+}

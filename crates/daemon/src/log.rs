@@ -161,6 +161,8 @@ pub struct RunInfo {
 #[derive(Debug, Clone)]
 pub struct LogSender {
     tx: SyncSender<LogMsg>,
+    /// Wait for room instead of dropping (simulated time has no deadline to protect).
+    blocking: bool,
     dropped: Arc<AtomicU64>,
     failed: Arc<AtomicBool>,
 }
@@ -174,6 +176,9 @@ impl std::fmt::Debug for LogMsg {
 impl LogSender {
     /// Queues a tick record; false (and counted) if the queue is full.
     pub fn tick(&self, record: &TickRecord) -> bool {
+        if self.blocking {
+            return self.tx.send(LogMsg::Tick(*record)).is_ok() || self.count_drop();
+        }
         match self.tx.try_send(LogMsg::Tick(*record)) {
             Ok(()) => true,
             Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
@@ -196,6 +201,11 @@ impl LogSender {
                 false
             }
         }
+    }
+
+    fn count_drop(&self) -> bool {
+        self.dropped.fetch_add(1, Ordering::Relaxed);
+        false
     }
 
     /// Records dropped because the queue was full.
@@ -251,8 +261,14 @@ pub fn utc_stamp(unix_s: u64) -> String {
 
 impl Logger {
     /// Creates `DIR/STAMP-PROFILE.mcap.partial`, writes the header, schemas, channels, metadata
-    /// and the plan attachment, and starts the logger thread.
-    pub fn start(dir: &Path, info: RunInfo, queue_ticks: usize) -> anyhow::Result<Logger> {
+    /// and the plan attachment, and starts the logger thread. With `blocking` (simulated time)
+    /// a full queue makes the sender wait instead of dropping the record.
+    pub fn start(
+        dir: &Path,
+        info: RunInfo,
+        queue_ticks: usize,
+        blocking: bool,
+    ) -> anyhow::Result<Logger> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the log directory {}", dir.display()))?;
         let safe: String = info
@@ -278,6 +294,7 @@ impl Logger {
         let failed = Arc::new(AtomicBool::new(false));
         let sender = LogSender {
             tx,
+            blocking,
             dropped,
             failed: failed.clone(),
         };

@@ -21,6 +21,8 @@ impl Notifier {
         let watchdog = sd_notify::watchdog_enabled().and_then(|interval| {
             let path = std::env::var_os("NOTIFY_SOCKET")?;
             let sock = UnixDatagram::unbound().ok()?;
+            // Never block the tick on a slow reader: a ping that does not fit is dropped.
+            sock.set_nonblocking(true).ok()?;
             let bytes = std::os::unix::ffi::OsStrExt::as_bytes(path.as_os_str());
             let connected = if let Some(name) = bytes.strip_prefix(b"@") {
                 use std::os::linux::net::SocketAddrExt;

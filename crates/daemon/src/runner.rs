@@ -652,7 +652,6 @@ impl<C: Clock> Runner<C> {
         } else {
             Level::Error
         };
-        self.event(deadline, level, format!("run ended: {ending}"));
         let summary = Summary {
             sea_time_s: self.sea_t_s,
             ticks: self.ticks,
@@ -665,7 +664,8 @@ impl<C: Clock> Runner<C> {
             log_path: None,
             ending,
         };
-        self.event(deadline, Level::Info, summary.to_text());
+        // The summary's first line says how the run ended; a fault makes it an error event.
+        self.event(deadline, level, summary.to_text());
         (exit, summary)
     }
 
@@ -1136,7 +1136,9 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
             _ => "hardware",
         },
     };
-    let logger = Logger::start(&log_dir, info, config.queue_ticks)?;
+    // Under --fast there is no deadline to protect: the tick waits for the logger, so the log
+    // is complete however slow the disk.
+    let logger = Logger::start(&log_dir, info, config.queue_ticks, opts.fast)?;
     let sender = logger.sender().clone();
     sender.event(
         0,

@@ -849,6 +849,9 @@ mod tests {
         // Not an MCAP file: nothing is read and the log says why it stops.
         let l = read_log(b"not an mcap file at all").expect("read");
         assert!(l.ticks.is_empty() && l.messages == 0);
-        assert!(l.truncated.is_some_and(|w| w.contains("middle of a record")));
+        assert!(
+            l.truncated
+                .is_some_and(|w| w.contains("middle of a record"))
+        );
     }
 }
