@@ -221,13 +221,9 @@ fn spawn_real_time(dir: &Path, config: &Path) -> Child {
         .expect("platformd starts")
 }
 
-fn signal(child: &Child, sig: &str) {
-    let ok = Command::new("kill")
-        .args([&format!("-{sig}"), &child.id().to_string()])
-        .status()
-        .expect("kill runs")
-        .success();
-    assert!(ok, "kill -{sig}");
+fn signal(child: &Child, sig: nix::sys::signal::Signal) {
+    let pid = nix::unistd::Pid::from_raw(i32::try_from(child.id()).expect("pid"));
+    nix::sys::signal::kill(pid, sig).expect("signal sent");
 }
 
 fn wait_for_partial(dir: &Path) {
@@ -252,9 +248,9 @@ fn sigterm_ramps_out_parks_and_exits_zero() {
     let child = spawn_real_time(&dir, &config);
     wait_for_partial(&dir);
     std::thread::sleep(Duration::from_millis(2500));
-    signal(&child, "HUP");
+    signal(&child, nix::sys::signal::Signal::SIGHUP);
     std::thread::sleep(Duration::from_millis(300));
-    signal(&child, "TERM");
+    signal(&child, nix::sys::signal::Signal::SIGTERM);
     let out = child.wait_with_output().expect("exits");
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(
@@ -305,9 +301,9 @@ fn second_sigterm_stops_at_once() {
     let child = spawn_real_time(&dir, &config);
     wait_for_partial(&dir);
     std::thread::sleep(Duration::from_millis(1500));
-    signal(&child, "TERM");
+    signal(&child, nix::sys::signal::Signal::SIGTERM);
     std::thread::sleep(Duration::from_millis(300));
-    signal(&child, "TERM");
+    signal(&child, nix::sys::signal::Signal::SIGTERM);
     let out = child.wait_with_output().expect("exits");
     assert_eq!(
         out.status.code(),
@@ -574,5 +570,38 @@ fn shipped_systemd_unit_has_the_required_settings() {
             .lines()
             .any(|l| l.trim_start().starts_with("PrivateDevices=")),
         "PrivateDevices would hide the serial ports"
+    );
+}
+
+// `platformd sim-controller` prints a pty path and serves the protocol there until stopped: a
+// host opens the path through the real serial transport and identifies the controller.
+#[test]
+fn sim_controller_command_serves_a_path() {
+    use std::io::BufRead;
+    let mut child = Command::new(platformd_bin())
+        .args(["sim-controller", "--axes", "swing,rotary"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("path line");
+    let path = line.trim().to_owned();
+    assert!(path.starts_with("/dev/pts/"), "{path}");
+    let transport =
+        stepper::transport::SerialTransport::open(&path, 115_200).expect("open the printed path");
+    let mut c =
+        stepper::controller::Controller::new(transport, stepper::controller::LinkConfig::default());
+    let id = c.identify().expect("identify");
+    assert_eq!(id.axes, 2);
+    drop(c);
+    signal(&child, nix::sys::signal::Signal::SIGTERM);
+    let out = child.wait_with_output().expect("exits");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
 }

@@ -69,3 +69,44 @@ fn synth_writes_the_documented_header_and_rows() {
     assert!(rows[0].starts_with("0,") && rows[9].starts_with("1.8,"));
     assert!(rows.iter().all(|r| r.split(',').count() == 19));
 }
+
+#[test]
+fn a_run_that_cannot_fit_is_refused_with_exit_2_and_no_log() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli_refusal");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("dir");
+    let calm = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/calm.toml"
+    ))
+    .expect("calm");
+    let profile = dir.join("calm-exact.toml");
+    std::fs::write(
+        &profile,
+        calm.replace("rotation = \"scale\"", "rotation = \"exact\""),
+    )
+    .expect("write");
+    let logs = dir.join("logs");
+    let out = platformd(&[
+        "--profile",
+        profile.to_str().unwrap_or_default(),
+        "--simulate",
+        "--fast",
+        "--log-dir",
+        logs.to_str().unwrap_or_default(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    // Names the axis, the peak, the limit and the options.
+    for needle in [
+        "scale.rotation",
+        "swing peak velocity",
+        "exceeds its limit",
+        "8.00 deg/s",
+        "\"scale\"",
+        "\"saturate\"",
+    ] {
+        assert!(stderr.contains(needle), "'{needle}' in {stderr}");
+    }
+    assert!(!logs.exists(), "nothing started, no log");
+}
