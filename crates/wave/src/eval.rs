@@ -21,124 +21,87 @@ pub const K_ANCHOR: usize = 64;
 /// Number of series evaluated together: the wave and the six DOFs.
 pub const SERIES: usize = 1 + DOF_COUNT;
 
-/// Coefficients of the seven series in structure-of-arrays form, with the per-bin phasor
-/// scratch. Shared by both evaluators.
+/// Lanes per bin: the seven series padded to eight, so each bin's coefficients are one
+/// contiguous block that the compiler turns into straight vector arithmetic.
+const LANES: usize = 8;
+
+/// Coefficients of the seven series, interleaved by bin (`a[k * LANES + j]` is series j at bin
+/// k), with the per-bin phasor scratch. Shared by both evaluators.
 #[derive(Debug, Clone)]
 struct Kernel {
     n: usize,
     omega: Vec<f64>,
-    /// a[s * n + k] = c cos phi, b[s * n + k] = c sin phi for series s.
+    omega2: Vec<f64>,
+    /// c cos phi and c sin phi of series j at bin k, at `k * LANES + j` (lane 7 is zero).
     a: Vec<f64>,
     b: Vec<f64>,
-    // Scratch, one entry per bin: cos, sin, w cos, w sin, w^2 cos, w^2 sin.
+    // Scratch, one entry per bin: cos(w_k t), sin(w_k t).
     c: Vec<f64>,
     s: Vec<f64>,
-    wc: Vec<f64>,
-    ws: Vec<f64>,
-    w2c: Vec<f64>,
-    w2s: Vec<f64>,
 }
 
 impl Kernel {
     fn new(components: &Components) -> Kernel {
         let n = components.len();
-        let mut a = Vec::with_capacity(SERIES * n);
-        let mut b = Vec::with_capacity(SERIES * n);
-        for series in components.series() {
-            for (c, p) in series.amplitude.iter().zip(&series.phase_rad) {
-                a.push(c * p.cos());
-                b.push(c * p.sin());
+        let mut a = vec![0.0; LANES * n];
+        let mut b = vec![0.0; LANES * n];
+        for (j, series) in components.series().iter().enumerate() {
+            for (k, (c, p)) in series.amplitude.iter().zip(&series.phase_rad).enumerate() {
+                a[k * LANES + j] = c * p.cos();
+                b[k * LANES + j] = c * p.sin();
             }
         }
+        let omega = components.omega_run_rad_s.clone();
+        let omega2 = omega.iter().map(|w| w * w).collect();
         Kernel {
             n,
-            omega: components.omega_run_rad_s.clone(),
+            omega,
+            omega2,
             a,
             b,
             c: vec![0.0; n],
             s: vec![0.0; n],
-            wc: vec![0.0; n],
-            ws: vec![0.0; n],
-            w2c: vec![0.0; n],
-            w2s: vec![0.0; n],
         }
     }
 
-    /// Fills the w-weighted scratch from `c`, `s` and sums all series.
+    /// Sums all series from the phasor scratch: with p = A cos - B sin and q = A sin + B cos,
+    /// Y = sum p, Y' = -sum w q, Y'' = -sum w^2 p.
     fn accumulate(&mut self, t_s: f64) -> SeaState {
-        for k in 0..self.n {
-            let w = self.omega[k];
-            self.wc[k] = w * self.c[k];
-            self.ws[k] = w * self.s[k];
-            self.w2c[k] = w * self.wc[k];
-            self.w2s[k] = w * self.ws[k];
+        let mut pos = [0.0f64; LANES];
+        let mut vel = [0.0f64; LANES];
+        let mut acc = [0.0f64; LANES];
+        for (k, (a, b)) in self
+            .a
+            .chunks_exact(LANES)
+            .zip(self.b.chunks_exact(LANES))
+            .enumerate()
+        {
+            let (c, s, w, w2) = (self.c[k], self.s[k], self.omega[k], self.omega2[k]);
+            for j in 0..LANES {
+                let p = a[j] * c - b[j] * s;
+                let q = a[j] * s + b[j] * c;
+                pos[j] += p;
+                vel[j] += w * q;
+                acc[j] += w2 * p;
+            }
         }
-        let mut out = [Kinematic::default(); SERIES];
-        for (j, o) in out.iter_mut().enumerate() {
-            let range = j * self.n..(j + 1) * self.n;
-            *o = dot(
-                &self.a[range.clone()],
-                &self.b[range],
-                &self.c,
-                &self.s,
-                &self.wc,
-                &self.ws,
-                &self.w2c,
-                &self.w2s,
-            );
-        }
+        let kin = |j: usize| Kinematic {
+            position: pos[j],
+            velocity: -vel[j],
+            acceleration: -acc[j],
+        };
         let mut ship = ShipMotion::default();
         for i in 0..DOF_COUNT {
-            ship.position[i] = out[1 + i].position;
-            ship.velocity[i] = out[1 + i].velocity;
-            ship.acceleration[i] = out[1 + i].acceleration;
+            let k = kin(1 + i);
+            ship.position[i] = k.position;
+            ship.velocity[i] = k.velocity;
+            ship.acceleration[i] = k.acceleration;
         }
         SeaState {
             t_s,
-            wave: out[0],
+            wave: kin(0),
             ship,
         }
-    }
-}
-
-/// Position, velocity and acceleration of one series from the phasor scratch, with four
-/// independent accumulator lanes so the compiler can vectorise the reduction.
-#[inline]
-fn dot(
-    a: &[f64],
-    b: &[f64],
-    c: &[f64],
-    s: &[f64],
-    wc: &[f64],
-    ws: &[f64],
-    w2c: &[f64],
-    w2s: &[f64],
-) -> Kinematic {
-    const L: usize = 4;
-    let mut p = [0.0f64; L];
-    let mut v = [0.0f64; L];
-    let mut q = [0.0f64; L];
-    let n = a.len();
-    let whole = n - n % L;
-    let mut k = 0;
-    while k < whole {
-        for l in 0..L {
-            let i = k + l;
-            p[l] += a[i] * c[i] - b[i] * s[i];
-            v[l] += a[i] * ws[i] + b[i] * wc[i];
-            q[l] += a[i] * w2c[i] - b[i] * w2s[i];
-        }
-        k += L;
-    }
-    for i in whole..n {
-        p[0] += a[i] * c[i] - b[i] * s[i];
-        v[0] += a[i] * ws[i] + b[i] * wc[i];
-        q[0] += a[i] * w2c[i] - b[i] * w2s[i];
-    }
-    Kinematic {
-        position: (p[0] + p[1]) + (p[2] + p[3]),
-        velocity: -((v[0] + v[1]) + (v[2] + v[3])),
-        acceleration: -((q[0] + q[1]) + (q[2] + q[3])),
     }
 }
 
