@@ -478,3 +478,31 @@ fn sim_controller_serves_a_pty_path_until_stopped() {
         Err(stepper::virtual_controller::VirtualError::AxisCount(1))
     ));
 }
+
+// Frames that arrive a little early or late (here alternately 50 us each way, so the average
+// interval is exactly one tick) must not make the controller fall behind: its step generator
+// keeps the fraction of a step in progress across frames. Dropping it on every new target lost
+// up to a microstep per early frame, a lag that ratcheted up without bound while the axis kept
+// moving one way.
+#[test]
+fn frame_timing_jitter_does_not_ratchet_into_lag() {
+    let mut r = rig();
+    handshake(&mut r);
+    let start = r.vc.snapshot().axes.map(|a| a.counter_usteps);
+    // 8000 microsteps/s on level: 160 per 20 ms tick, commanded at exactly that rate.
+    let (per_tick, rate) = (160i64, 8000u32);
+    let mut worst = 0i64;
+    for k in 1..=1000i64 {
+        let target = [start[0] + k * per_tick, start[1]];
+        let fb = r.ctl.move_to_usteps(target, [rate, 0]).expect("move-to");
+        let lag = (start[0] + (k - 1) * per_tick) - i64::from(fb.positions_usteps[0]);
+        worst = worst.max(lag.abs());
+        let jitter = Duration::from_micros(50);
+        r.clock.advance(if k % 2 == 0 {
+            TICK + jitter
+        } else {
+            TICK - jitter
+        });
+    }
+    assert!(worst <= 1, "lag reached {worst} microsteps");
+}

@@ -601,7 +601,13 @@ impl Model {
                 for (a, m) in self.axes.iter_mut().zip(moves) {
                     let ceiling = a.phys.step_rate_ceiling_usteps_per_s;
                     let t = i64::from(m.target_usteps);
-                    if t != a.target {
+                    // A step generator keeps its phase across frames: the fraction of a step
+                    // in progress carries over unless the direction reverses. Dropping it on
+                    // every new target loses up to a microstep whenever a frame arrives a
+                    // little early, and that loss ratchets into a growing lag.
+                    let old_dir = (a.target - a.counter()).signum();
+                    let new_dir = (t - a.counter()).signum();
+                    if old_dir != new_dir {
                         a.accum = 0;
                     }
                     a.target = t;
