@@ -103,9 +103,12 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
     assert!(log.topic("/events").count() >= 2);
     let ev = events(&log);
     assert!(
-        ev.iter().any(|e| e.contains("ramping in"))
-            && ev.iter().any(|e| e.contains("run ended: parked")),
-        "{ev:?}"
+        ev.iter().any(|e| e.contains("ramping in")),
+        "no ramp-in event in {ev:?}"
+    );
+    assert!(
+        ev.iter().any(|e| e.starts_with("run ended: parked")),
+        "no parked summary in {ev:?}"
     );
 
     // Timestamps: one monotonic timeline, one tick apart.
@@ -236,7 +239,10 @@ fn wait_for_partial(dir: &Path) {
 
 fn short_ramp_config(dir: &Path, ramp_s: f64) -> PathBuf {
     let p = dir.join("platform.toml");
-    std::fs::write(&p, format!("ramp_s = {ramp_s}\n")).expect("write config");
+    // These tests are about signals, not link robustness: tolerate half a second without an
+    // ack so a loaded CI machine cannot turn a slow pty round trip into a link fault.
+    std::fs::write(&p, format!("ramp_s = {ramp_s}\n[link]\nfault_after = 25\n"))
+        .expect("write config");
     p
 }
 

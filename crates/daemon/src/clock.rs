@@ -8,6 +8,12 @@ pub trait Clock {
     fn now(&self) -> Duration;
     /// Blocks until `deadline` (a time since the start); returns at once if it has passed.
     fn sleep_until(&mut self, deadline: Duration);
+
+    /// True when time is simulated: nothing waits on the wall clock, so waits for peers (the
+    /// controllers' replies, the logger) may be as long as they need.
+    fn is_simulated(&self) -> bool {
+        false
+    }
 }
 
 /// The machine's monotonic clock; sleeps with `thread::sleep`, so the wake-up jitter the tick
@@ -52,6 +58,10 @@ pub struct SimClock {
 impl Clock for SimClock {
     fn now(&self) -> Duration {
         self.now
+    }
+
+    fn is_simulated(&self) -> bool {
+        true
     }
 
     fn sleep_until(&mut self, deadline: Duration) {

@@ -63,6 +63,55 @@ struct RawAngular {
     microstep_division: Option<Spanned<i64>>,
 }
 
+/// One axis's overrides, whichever its kind: values in lab units (`unit`) and the factor to SI.
+struct AxisOverrides<'a> {
+    unit: &'static str,
+    to_si: f64,
+    travel_min: &'a Option<Spanned<f64>>,
+    travel_max: &'a Option<Spanned<f64>>,
+    neutral: &'a Option<Spanned<f64>>,
+    max_speed: &'a Option<Spanned<f64>>,
+    max_accel: &'a Option<Spanned<f64>>,
+    /// true: `drive` is the lead in `unit` per rev; false: the gear ratio.
+    lead: bool,
+    drive: &'a Option<Spanned<f64>>,
+    division: &'a Option<Spanned<i64>>,
+}
+
+impl RawLinear {
+    fn overrides(&self) -> AxisOverrides<'_> {
+        AxisOverrides {
+            unit: "mm",
+            to_si: 1e-3,
+            travel_min: &self.travel_min_mm,
+            travel_max: &self.travel_max_mm,
+            neutral: &self.neutral_mm,
+            max_speed: &self.max_speed_mm_s,
+            max_accel: &self.max_accel_mm_s2,
+            lead: true,
+            drive: &self.lead_mm_per_rev,
+            division: &self.microstep_division,
+        }
+    }
+}
+
+impl RawAngular {
+    fn overrides(&self) -> AxisOverrides<'_> {
+        AxisOverrides {
+            unit: "deg",
+            to_si: std::f64::consts::PI / 180.0,
+            travel_min: &self.travel_min_deg,
+            travel_max: &self.travel_max_deg,
+            neutral: &self.neutral_deg,
+            max_speed: &self.max_speed_deg_s,
+            max_accel: &self.max_accel_deg_s2,
+            lead: false,
+            drive: &self.gear_ratio,
+            division: &self.microstep_division,
+        }
+    }
+}
+
 #[derive(Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct RawControllers {
@@ -245,109 +294,66 @@ impl Config {
                 format!("{} is out of range: allowed >= 0", c.ramp_s),
             ));
         }
-        let mm = 1e-3;
-        let deg = std::f64::consts::PI / 180.0;
         let mut spans = Vec::new();
-        for (i, name) in ["level", "lift"].into_iter().enumerate() {
-            let raw_axis = if i == 0 {
-                &raw.axes.level
-            } else {
-                &raw.axes.lift
-            };
-            let Some(r) = raw_axis else { continue };
+        let overrides = [
+            raw.axes.level.as_ref().map(RawLinear::overrides),
+            raw.axes.lift.as_ref().map(RawLinear::overrides),
+            raw.axes.swing.as_ref().map(RawAngular::overrides),
+            raw.axes.rotary.as_ref().map(RawAngular::overrides),
+        ];
+        for (i, o) in overrides.into_iter().enumerate() {
+            let Some(o) = o else { continue };
             let a: &mut AxisConfig = &mut c.platform.axes[i];
-            let k = |f: &str| format!("axes.{name}.{f}");
+            let name = a.name.clone();
+            let (u, k) = (o.unit, o.to_si);
+            let key = |f: String| format!("axes.{name}.{f}");
             a.travel_min_m_or_rad = finite(
-                &r.travel_min_mm,
-                &k("travel_min_mm"),
-                a.travel_min_m_or_rad / mm,
-            )? * mm;
+                o.travel_min,
+                &key(format!("travel_min_{u}")),
+                a.travel_min_m_or_rad / k,
+            )? * k;
             a.travel_max_m_or_rad = finite(
-                &r.travel_max_mm,
-                &k("travel_max_mm"),
-                a.travel_max_m_or_rad / mm,
-            )? * mm;
-            a.neutral_m_or_rad =
-                finite(&r.neutral_mm, &k("neutral_mm"), a.neutral_m_or_rad / mm)? * mm;
+                o.travel_max,
+                &key(format!("travel_max_{u}")),
+                a.travel_max_m_or_rad / k,
+            )? * k;
+            a.neutral_m_or_rad = finite(
+                o.neutral,
+                &key(format!("neutral_{u}")),
+                a.neutral_m_or_rad / k,
+            )? * k;
             a.max_speed_m_or_rad_per_s = positive(
-                &r.max_speed_mm_s,
-                &k("max_speed_mm_s"),
-                a.max_speed_m_or_rad_per_s / mm,
-            )? * mm;
+                o.max_speed,
+                &key(format!("max_speed_{u}_s")),
+                a.max_speed_m_or_rad_per_s / k,
+            )? * k;
             a.max_accel_m_or_rad_per_s2 = positive(
-                &r.max_accel_mm_s2,
-                &k("max_accel_mm_s2"),
-                a.max_accel_m_or_rad_per_s2 / mm,
-            )? * mm;
-            let lead = match a.transmission {
-                Transmission::LeadScrew { lead_m_per_rev } => lead_m_per_rev,
-                Transmission::Gear { .. } => stepper::axis::DEFAULT_LEAD_M_PER_REV,
-            };
-            a.transmission = Transmission::LeadScrew {
-                lead_m_per_rev: positive(&r.lead_mm_per_rev, &k("lead_mm_per_rev"), lead / mm)?
-                    * mm,
+                o.max_accel,
+                &key(format!("max_accel_{u}_s2")),
+                a.max_accel_m_or_rad_per_s2 / k,
+            )? * k;
+            a.transmission = match (a.transmission, o.lead) {
+                (Transmission::LeadScrew { lead_m_per_rev }, true) => Transmission::LeadScrew {
+                    lead_m_per_rev: positive(
+                        o.drive,
+                        &key("lead_mm_per_rev".into()),
+                        lead_m_per_rev / k,
+                    )? * k,
+                },
+                (Transmission::Gear { ratio }, false) => Transmission::Gear {
+                    ratio: positive(o.drive, &key("gear_ratio".into()), ratio)?,
+                },
+                (t, _) => t,
             };
             a.microstep_division = division(
-                &r.microstep_division,
-                &k("microstep_division"),
+                o.division,
+                &key("microstep_division".into()),
                 a.microstep_division,
             )?;
             spans.push((
                 i,
                 name,
-                [&r.travel_min_mm, &r.travel_max_mm, &r.neutral_mm]
-                    .map(|v| v.as_ref().map(|s| s.span())),
-            ));
-        }
-        for (j, name) in ["swing", "rotary"].into_iter().enumerate() {
-            let i = 2 + j;
-            let raw_axis = if j == 0 {
-                &raw.axes.swing
-            } else {
-                &raw.axes.rotary
-            };
-            let Some(r) = raw_axis else { continue };
-            let a: &mut AxisConfig = &mut c.platform.axes[i];
-            let k = |f: &str| format!("axes.{name}.{f}");
-            a.travel_min_m_or_rad = finite(
-                &r.travel_min_deg,
-                &k("travel_min_deg"),
-                a.travel_min_m_or_rad / deg,
-            )? * deg;
-            a.travel_max_m_or_rad = finite(
-                &r.travel_max_deg,
-                &k("travel_max_deg"),
-                a.travel_max_m_or_rad / deg,
-            )? * deg;
-            a.neutral_m_or_rad =
-                finite(&r.neutral_deg, &k("neutral_deg"), a.neutral_m_or_rad / deg)? * deg;
-            a.max_speed_m_or_rad_per_s = positive(
-                &r.max_speed_deg_s,
-                &k("max_speed_deg_s"),
-                a.max_speed_m_or_rad_per_s / deg,
-            )? * deg;
-            a.max_accel_m_or_rad_per_s2 = positive(
-                &r.max_accel_deg_s2,
-                &k("max_accel_deg_s2"),
-                a.max_accel_m_or_rad_per_s2 / deg,
-            )? * deg;
-            let ratio = match a.transmission {
-                Transmission::Gear { ratio } => ratio,
-                Transmission::LeadScrew { .. } => stepper::axis::DEFAULT_GEAR_RATIO,
-            };
-            a.transmission = Transmission::Gear {
-                ratio: positive(&r.gear_ratio, &k("gear_ratio"), ratio)?,
-            };
-            a.microstep_division = division(
-                &r.microstep_division,
-                &k("microstep_division"),
-                a.microstep_division,
-            )?;
-            spans.push((
-                i,
-                name,
-                [&r.travel_min_deg, &r.travel_max_deg, &r.neutral_deg]
-                    .map(|v| v.as_ref().map(|s| s.span())),
+                [o.travel_min, o.travel_max, o.neutral].map(|v| v.as_ref().map(|s| s.span())),
             ));
         }
         for (i, name, s) in spans {
@@ -421,6 +427,26 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/platform.toml");
         let c = Config::load(&path).expect("configs/platform.toml loads");
         assert_eq!(c.platform.axes[0].travel_max_m_or_rad, 0.4);
+    }
+
+    #[test]
+    fn overrides_reach_every_axis_in_si() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/bench-1khz.toml");
+        let c = Config::load(&path).expect("bench-1khz loads");
+        let [level, _, swing, rotary] = &c.platform.axes;
+        assert_eq!(
+            level.transmission,
+            Transmission::LeadScrew {
+                lead_m_per_rev: 0.001
+            }
+        );
+        assert_eq!(swing.transmission, Transmission::Gear { ratio: 720.0 });
+        assert_eq!(rotary.microstep_division.get(), 125);
+        assert_eq!(c.fault_after, 100);
+        let c = parse("[axes.swing]\nmax_speed_deg_s = 4\ntravel_min_deg = -10\n[axes.lift]\nneutral_mm = 30\n").expect("ok");
+        assert!((c.platform.axes[2].max_speed_m_or_rad_per_s - 4f64.to_radians()).abs() < 1e-15);
+        assert!((c.platform.axes[2].travel_min_m_or_rad + 10f64.to_radians()).abs() < 1e-15);
+        assert!((c.platform.axes[1].neutral_m_or_rad - 0.030).abs() < 1e-15);
     }
 
     #[test]

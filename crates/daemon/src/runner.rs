@@ -60,6 +60,9 @@ pub const EXIT_LOG_FAULT: u8 = 4;
 /// Exit status: a second stop request stopped the axes at once.
 pub const EXIT_STOPPED_AT_ONCE: u8 = 5;
 
+/// Reply timeout on simulated time (`--fast`), where only a lost reply should time out.
+pub const SIMULATED_REPLY_TIMEOUT: Duration = Duration::from_millis(500);
+
 /// What `platformd --profile P ...` was asked to do.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
@@ -276,6 +279,10 @@ impl Clock for FastClock {
         self.sim.now()
     }
 
+    fn is_simulated(&self) -> bool {
+        true
+    }
+
     fn sleep_until(&mut self, deadline: Duration) {
         let before = self.sim.now();
         self.sim.sleep_until(deadline);
@@ -417,7 +424,11 @@ impl<C: Clock> Runner<C> {
         duration_s: Option<f64>,
     ) -> Result<Runner<C>, (ControllerError, &'static str)> {
         let period = config.period();
-        let link_cfg = LinkConfig::for_tick(period, config.retries, config.fault_after);
+        let mut link_cfg = LinkConfig::for_tick(period, config.retries, config.fault_after);
+        if clock.is_simulated() {
+            // Simulated time: a reply that is slow in wall time (a loaded machine) is not late.
+            link_cfg.reply_timeout = SIMULATED_REPLY_TIMEOUT;
+        }
         let axes: Vec<Axis> = config
             .platform
             .axes
@@ -811,22 +822,13 @@ impl<C: Clock> Runner<C> {
                     tick.targets.swing,
                     tick.targets.rotary,
                 ];
-                for (a, tg) in self.axes.iter_mut().zip(targets) {
+                // The ramp scales the deviation from neutral: x = n + r (x0 - n), v = r v0 + r' (x0 - n).
+                for ((a, rec), tg) in self.axes.iter_mut().zip(&mut self.record.axes).zip(targets) {
                     let neutral = a.axis.config().neutral_m_or_rad;
                     let dev = tg.position - neutral;
-                    let pos = neutral + r * dev;
-                    let vel = r * tg.velocity + dr * dev;
-                    a.last = a.planner.step(pos, vel);
-                }
-                for (rec, (a, tg)) in self
-                    .record
-                    .axes
-                    .iter_mut()
-                    .zip(self.axes.iter().zip(targets))
-                {
-                    let neutral = a.axis.config().neutral_m_or_rad;
-                    rec.target_position = neutral + r * (tg.position - neutral);
-                    rec.target_velocity = r * tg.velocity + dr * (tg.position - neutral);
+                    rec.target_position = neutral + r * dev;
+                    rec.target_velocity = r * tg.velocity + dr * dev;
+                    a.last = a.planner.step(rec.target_position, rec.target_velocity);
                 }
                 self.record.sea_t_s = t;
                 self.record.ramp = r;
