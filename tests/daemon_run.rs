@@ -611,3 +611,42 @@ fn sim_controller_command_serves_a_path() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+// Under --fast the tick waits for the logger instead of dropping: even a 16-record queue loses
+// nothing, events included (the summary is the last event).
+#[test]
+fn fast_run_with_a_tiny_log_queue_loses_nothing() {
+    let dir = temp_dir("daemon_tiny_queue");
+    let config = dir.join("platform.toml");
+    std::fs::write(&config, "ramp_s = 2\n[log]\nqueue_ticks = 16\n").expect("config");
+    let out = run(&[
+        "--profile",
+        storm().to_str().unwrap_or_default(),
+        "--config",
+        config.to_str().unwrap_or_default(),
+        "--simulate",
+        "--fast",
+        "--duration-s",
+        "10",
+        "--log-dir",
+        dir.to_str().unwrap_or_default(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && stdout.contains(" 0 log records lost"),
+        "{stdout}"
+    );
+    let log = read_log(&only_log(&dir), false);
+    assert_eq!(
+        log.topic("/tick").count(),
+        log.topic("/platform/command").count()
+    );
+    // 10 s of sea time (ramp-in included) and a 2 s ramp-out at 50 Hz.
+    assert!(log.topic("/tick").count() >= 12 * 50, "all ticks logged");
+    let ev = events(&log);
+    assert!(
+        ev.last()
+            .is_some_and(|e| e.starts_with("run ended: parked")),
+        "{ev:?}"
+    );
+}

@@ -34,7 +34,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use wave::{DOF_COUNT, ShipMotion};
@@ -174,33 +174,25 @@ impl std::fmt::Debug for LogMsg {
 }
 
 impl LogSender {
-    /// Queues a tick record; false (and counted) if the queue is full.
+    /// Queues a tick record; false (and counted) if the queue is full (with `blocking`: waits).
     pub fn tick(&self, record: &TickRecord) -> bool {
         if self.blocking {
             return self.tx.send(LogMsg::Tick(*record)).is_ok() || self.count_drop();
         }
-        match self.tx.try_send(LogMsg::Tick(*record)) {
-            Ok(()) => true,
-            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
-                self.dropped.fetch_add(1, Ordering::Relaxed);
-                false
-            }
-        }
+        self.tx.try_send(LogMsg::Tick(*record)).is_ok() || self.count_drop()
     }
 
-    /// Queues an event; false (and counted) if the queue is full.
+    /// Queues an event; false (and counted) if the queue is full (with `blocking`: waits).
     pub fn event(&self, deadline_ns: u64, level: Level, message: impl Into<String>) -> bool {
-        match self.tx.try_send(LogMsg::Event {
+        let msg = LogMsg::Event {
             deadline_ns,
             level,
             message: message.into(),
-        }) {
-            Ok(()) => true,
-            Err(_) => {
-                self.dropped.fetch_add(1, Ordering::Relaxed);
-                false
-            }
+        };
+        if self.blocking {
+            return self.tx.send(msg).is_ok() || self.count_drop();
         }
+        self.tx.try_send(msg).is_ok() || self.count_drop()
     }
 
     fn count_drop(&self) -> bool {
@@ -685,6 +677,47 @@ pub fn quat_zyx(roll: f64, pitch: f64, yaw: f64) -> serde_json::Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn info(name: &str) -> RunInfo {
+        RunInfo {
+            profile_name: name.into(),
+            profile_text: String::new(),
+            config_text: String::new(),
+            seed: 1,
+            plan_json: "{}".into(),
+            start_unix_ns: 0,
+            tick_hz: 50.0,
+            mode: "test",
+        }
+    }
+
+    // In real time a full queue drops records and counts every one: 1000 records sent without
+    // pause into 16 slots cannot all fit, and sent + dropped = 1000.
+    #[test]
+    fn a_full_queue_is_counted_not_silent() {
+        let dir =
+            std::env::temp_dir().join(format!("platformd-log-full-queue-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let logger = Logger::start(&dir, info("full"), 16, false).expect("logger");
+        let tx = logger.sender().clone();
+        let sent = (0..1000u64)
+            .filter(|&i| {
+                tx.tick(&TickRecord {
+                    tick: i,
+                    deadline_ns: i * 20_000_000,
+                    ..TickRecord::default()
+                })
+            })
+            .count() as u64;
+        assert!(
+            tx.dropped() > 0,
+            "16 slots cannot take 1000 records at once"
+        );
+        assert_eq!(sent + tx.dropped(), 1000);
+        drop(tx);
+        let out = logger.finish().expect("finish");
+        assert!(out.path.exists() && out.messages == sent * 8);
+    }
 
     #[test]
     fn utc_stamps() {
