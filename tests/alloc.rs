@@ -92,7 +92,7 @@ fn steady_state_ticks_do_not_allocate() {
         Arc::new(StopFlags::default()),
         None,
     )
-    .map_err(|(e, w)| format!("{w}: {e}"))
+    .map_err(|e| e.to_string())
     .expect("connect");
     // Warm up past the start move and the ramp-in (state changes log events, which allocate).
     while runner.phase() != Phase::Run {

@@ -60,6 +60,23 @@ pub const EXIT_LOG_FAULT: u8 = 4;
 /// Exit status: a second stop request stopped the axes at once.
 pub const EXIT_STOPPED_AT_ONCE: u8 = 5;
 
+/// Why [`Runner::connect`] could not start a run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConnectError {
+    /// A controller could not be opened, identified, configured or enabled.
+    #[error("cannot connect to {which}: {error}")]
+    Controller {
+        /// `controller A` or `controller B`.
+        which: &'static str,
+        /// What went wrong.
+        error: ControllerError,
+    },
+    /// The platform config describes axes that cannot be planned at its tick.
+    #[error("the platform config cannot be driven: {0}")]
+    Config(String),
+}
+
 /// Reply timeout on simulated time (`--fast`), where only a lost reply should time out.
 pub const SIMULATED_REPLY_TIMEOUT: Duration = Duration::from_millis(500);
 
@@ -422,32 +439,49 @@ impl<C: Clock> Runner<C> {
         log: LogSender,
         flags: Arc<StopFlags>,
         duration_s: Option<f64>,
-    ) -> Result<Runner<C>, (ControllerError, &'static str)> {
+    ) -> Result<Runner<C>, ConnectError> {
         let period = config.period();
         let mut link_cfg = LinkConfig::for_tick(period, config.retries, config.fault_after);
         if clock.is_simulated() {
             // Simulated time: a reply that is slow in wall time (a loaded machine) is not late.
             link_cfg.reply_timeout = SIMULATED_REPLY_TIMEOUT;
         }
-        let axes: Vec<Axis> = config
+        let axes = config
             .platform
             .axes
             .iter()
-            .map(|a| a.validate().expect("validated at plan time"))
-            .collect();
+            .map(|a| {
+                a.validate()
+                    .map_err(|e| ConnectError::Config(format!("axes.{}: {e}", a.name)))
+            })
+            .collect::<Result<Vec<Axis>, _>>()?;
+        let mut planners = Vec::new();
+        for a in &axes {
+            let p = Planner::new(a, period, a.neutral_usteps())
+                .map_err(|e| ConnectError::Config(format!("axis {}: {e}", a.name())))?;
+            planners.push(p);
+        }
         let mut links = Vec::new();
         let mut positions = [0i64; 4];
         for (i, name) in ["controller A", "controller B"].into_iter().enumerate() {
-            let t = SerialTransport::open(paths[i], config.controllers[i].baud)
-                .map_err(|e| (ControllerError::Transport(e), name))?;
+            let t = SerialTransport::open(paths[i], config.controllers[i].baud).map_err(|e| {
+                ConnectError::Controller {
+                    which: name,
+                    error: ControllerError::Transport(e),
+                }
+            })?;
             let mut c = Controller::new(t, link_cfg);
-            c.identify().map_err(|e| (e, name))?;
+            c.identify()
+                .map_err(|error| ConnectError::Controller { which: name, error })?;
             for slot in AxisSlot::BOTH {
                 c.configure_from(slot, &axes[2 * i + slot.index()])
-                    .map_err(|e| (e, name))?;
+                    .map_err(|error| ConnectError::Controller { which: name, error })?;
             }
-            c.enable(true).map_err(|e| (e, name))?;
-            let fb = c.query().map_err(|e| (e, name))?;
+            c.enable(true)
+                .map_err(|error| ConnectError::Controller { which: name, error })?;
+            let fb = c
+                .query()
+                .map_err(|error| ConnectError::Controller { which: name, error })?;
             positions[2 * i] = i64::from(fb.positions_usteps[0]);
             positions[2 * i + 1] = i64::from(fb.positions_usteps[1]);
             links.push(c);
@@ -455,8 +489,9 @@ impl<C: Clock> Runner<C> {
         let mk = |i: usize| -> AxisState {
             let axis = axes[i].clone();
             let start = positions[i];
-            let planner =
-                Planner::new(&axis, period, start).expect("planner limits checked at plan time");
+            // Same axis and tick as checked above; only the start differs.
+            let mut planner = planners[i].clone();
+            planner.reset(start);
             let p2p = PointToPoint::new(&axis, period, start, axis.neutral_usteps()).ok();
             AxisState {
                 last: PlannerOutput {
@@ -842,10 +877,19 @@ impl<C: Clock> Runner<C> {
             }
         }
 
-        // Write: one frame per controller, both axes; the ack carries the feedback.
-        for (i, link) in self.links.iter_mut().enumerate() {
+        // Write: one frame per controller, both axes; the ack carries the feedback. Both
+        // frames go on their wires before either reply is read: the links are independent, so
+        // the tick costs the slower exchange, not the sum of both.
+        let mut pending = [None; 2];
+        for (i, (link, slot)) in self.links.iter_mut().zip(&mut pending).enumerate() {
             let (a, b) = (&self.axes[2 * i], &self.axes[2 * i + 1]);
-            let fb = match link.move_to([axis_move(&a.last), axis_move(&b.last)]) {
+            let sent = link.send_move([axis_move(&a.last), axis_move(&b.last)]);
+            *slot =
+                Some(sent.map_err(|e| Abort::Fault(format!("controller {}: {e}", ["A", "B"][i])))?);
+        }
+        for (i, (link, sent)) in self.links.iter_mut().zip(&pending).enumerate() {
+            let Some(sent) = sent else { continue };
+            let fb = match link.finish_move(sent) {
                 Ok(fb) => fb,
                 // One call without a valid reply after its retries: the next frame carries
                 // absolute targets, so the run goes on; the link counts failed calls in a row
@@ -986,7 +1030,7 @@ fn connect_and_run<C: Clock>(
     flags: Arc<StopFlags>,
     duration_s: Option<f64>,
     hook: Option<TickHook>,
-) -> Result<(u8, Summary), (ControllerError, &'static str)> {
+) -> Result<(u8, Summary), ConnectError> {
     let mut runner = Runner::connect(plan, config, paths, clock, log.clone(), flags, duration_s)?;
     if let Some(h) = hook {
         runner.set_hook(h);
@@ -1174,8 +1218,8 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     };
     let (exit, mut summary) = match result {
         Ok(x) => x,
-        Err((e, which)) => {
-            sender.event(0, Level::Error, format!("cannot connect to {which}: {e}"));
+        Err(e) => {
+            sender.event(0, Level::Error, e.to_string());
             let s = Summary {
                 sea_time_s: 0.0,
                 ticks: 0,
@@ -1186,7 +1230,7 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
                 log_dropped: 0,
                 retransmits: 0,
                 log_path: None,
-                ending: format!("fault: cannot connect to {which}: {e}"),
+                ending: format!("fault: {e}"),
             };
             (EXIT_CONTROLLER_FAULT, s)
         }

@@ -169,6 +169,16 @@ enum Attempt {
     Retry,
 }
 
+/// A command sent by [`Controller::send_move`] whose reply has not been read yet. Holds the
+/// encoded line for retransmission; no heap.
+#[derive(Debug, Clone, Copy)]
+pub struct PendingCall {
+    line: [u8; MAX_LINE],
+    len: usize,
+    sent_at: Instant,
+    sent: bool,
+}
+
 impl<T: Transport> Controller<T> {
     /// A client on `transport` with `config` timing.
     pub fn new(transport: T, config: LinkConfig) -> Self {
@@ -336,6 +346,33 @@ impl<T: Transport> Controller<T> {
 
     /// Sends `cmd` and returns its reply, retransmitting within the call (module docs).
     pub fn call(&mut self, cmd: &Command) -> Result<Reply, ControllerError> {
+        let pending = self.begin(cmd)?;
+        self.finish(&pending)
+    }
+
+    /// Sends an `MV` frame without waiting for its reply, so that a host driving several
+    /// controllers can put every frame on its wire before reading any reply (the replies wait in
+    /// the ports' buffers). Finish it with [`finish_move`](Self::finish_move); retransmissions
+    /// happen there. No heap allocation.
+    pub fn send_move(&mut self, moves: [AxisMove; 2]) -> Result<PendingCall, ControllerError> {
+        self.begin(&Command::MoveTo(moves))
+    }
+
+    /// Waits for the reply to a frame sent by [`send_move`](Self::send_move), retransmitting a
+    /// missing or corrupt one as [`call`](Self::call) does; the reply timeout counts from the
+    /// first send.
+    pub fn finish_move(&mut self, pending: &PendingCall) -> Result<Feedback, ControllerError> {
+        match self.finish(pending)? {
+            Reply::Position(fb) => Ok(fb),
+            reply => Err(ControllerError::UnexpectedReply {
+                command: "MV",
+                reply,
+            }),
+        }
+    }
+
+    /// Checks the link, numbers and encodes `cmd`, and sends it once.
+    fn begin(&mut self, cmd: &Command) -> Result<PendingCall, ControllerError> {
         match self.state {
             LinkState::Up => {}
             LinkState::Faulted => {
@@ -357,26 +394,40 @@ impl<T: Transport> Controller<T> {
                 what: "line length",
                 value: MAX_LINE as i64,
             })?;
+        let sent = self.send_line(&line[..len])?;
+        Ok(PendingCall {
+            line,
+            len,
+            sent_at: Instant::now(),
+            sent,
+        })
+    }
+
+    /// Waits for the reply to `pending` and retransmits as configured; keeps the counters.
+    fn finish(&mut self, pending: &PendingCall) -> Result<Reply, ControllerError> {
         let attempts = 1 + self.config.retries;
         for attempt in 0..attempts {
-            if attempt > 0 {
-                self.stats.retransmits += 1;
-            }
-            match self.attempt(&line[..len]) {
-                Ok(Attempt::Done(reply)) => {
-                    self.stats.consecutive_failed_calls = 0;
-                    if let Reply::Error { code, axis } = reply {
-                        self.stats.device_errors += 1;
-                        return Err(ControllerError::Device {
-                            code,
-                            number: code.number(),
-                            axis,
-                        });
-                    }
-                    return Ok(reply);
+            let outcome = if attempt == 0 {
+                if pending.sent {
+                    self.await_reply(pending.sent_at + self.config.reply_timeout)?
+                } else {
+                    Attempt::Retry
                 }
-                Ok(Attempt::Retry) => {}
-                Err(e) => return Err(e),
+            } else {
+                self.stats.retransmits += 1;
+                self.attempt(&pending.line[..pending.len])?
+            };
+            if let Attempt::Done(reply) = outcome {
+                self.stats.consecutive_failed_calls = 0;
+                if let Reply::Error { code, axis } = reply {
+                    self.stats.device_errors += 1;
+                    return Err(ControllerError::Device {
+                        code,
+                        number: code.number(),
+                        axis,
+                    });
+                }
+                return Ok(reply);
             }
         }
         self.stats.failed_calls += 1;
@@ -395,26 +446,45 @@ impl<T: Transport> Controller<T> {
         ControllerError::Disconnected { detail }
     }
 
+    /// One send and its wait.
     fn attempt(&mut self, line: &[u8]) -> Result<Attempt, ControllerError> {
+        if !self.send_line(line)? {
+            return Ok(Attempt::Retry);
+        }
+        self.await_reply(Instant::now() + self.config.reply_timeout)
+    }
+
+    /// Sends one line; Ok(false) if the write timed out (counted).
+    fn send_line(&mut self, line: &[u8]) -> Result<bool, ControllerError> {
         self.stats.lines_sent += 1;
         match self.transport.send(line) {
-            Ok(()) => {}
+            Ok(()) => Ok(true),
             Err(TransportError::TimedOut) => {
                 self.stats.timeouts += 1;
-                return Ok(Attempt::Retry);
+                Ok(false)
             }
-            Err(TransportError::Disconnected { detail }) => return Err(self.disconnected(detail)),
-            Err(e) => return Err(ControllerError::Transport(e)),
+            Err(TransportError::Disconnected { detail }) => Err(self.disconnected(detail)),
+            Err(e) => Err(ControllerError::Transport(e)),
         }
-        let deadline = Instant::now() + self.config.reply_timeout;
+    }
+
+    /// Reads until the reply to the current sequence number, a corrupt reply, or `deadline`.
+    /// It reads at least once even when the deadline has passed: a reply that arrived while the
+    /// host waited on another controller is in the port's buffer and counts.
+    fn await_reply(&mut self, deadline: Instant) -> Result<Attempt, ControllerError> {
         let mut buf = [0u8; 128];
+        let mut first = true;
         loop {
             let now = Instant::now();
-            if now >= deadline {
+            if now >= deadline && !first {
                 self.stats.timeouts += 1;
                 return Ok(Attempt::Retry);
             }
-            let n = match self.transport.recv(&mut buf, deadline - now) {
+            let wait = deadline
+                .saturating_duration_since(now)
+                .max(Duration::from_micros(1));
+            first = false;
+            let n = match self.transport.recv(&mut buf, wait) {
                 Ok(n) => n,
                 Err(TransportError::TimedOut) => continue,
                 Err(TransportError::Disconnected { detail }) => {
