@@ -17,11 +17,11 @@
 //!
 //! Numbers are rounded to the written decimals (heading rounds within 0..36000 centidegrees, so
 //! 359.996 deg is written `0.00`, never `360.00`); roll, pitch and heave always carry their sign
-//! (`+0.00`, never `-0.00`), as NovAtel's PASHR log states; no field is zero-padded, as in every
-//! published example. A value outside its range is refused ([`FormatError::OutOfRange`]), never
-//! clipped. Sources: Applanix POS MV V5 Installation and Operation Guide (PUBS-MAN-004291),
-//! table 20 "$PASHR Sentence Format"; NovAtel OEM7 SPAN log PASHR; Trimble "NMEA-0183 message:
-//! PASHR"; NMEA 0183 HDT; see `docs/terminal.md`.
+//! (`+0.00`, never `-0.00`), as NovAtel's PASHR log states; apart from the time, no field is
+//! zero-padded, as in every published example. A value outside its range is refused
+//! ([`FormatError::OutOfRange`]), never clipped. Sources: Applanix POS MV V5 Installation and
+//! Operation Guide (PUBS-MAN-004291), table 20 "$PASHR Sentence Format"; NovAtel OEM7 SPAN log
+//! PASHR; Trimble "NMEA-0183 message: PASHR"; NMEA 0183 HDT; see `docs/terminal.md`.
 //!
 //! # Signs
 //!
