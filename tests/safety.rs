@@ -178,6 +178,7 @@ fn resuming_after_a_gap_starts_from_rest_within_the_acceleration_limit() {
 fn a_start_outside_travel_is_refused() {
     let _pty = pty_lock();
     let (_, setup, _) = plan_and_setup();
+    let clock = ManualClock::new();
     let mut vcs = Vec::new();
     let drivers = PerController::from_fn(|c| {
         let [a, b] = setup.axes.of(c);
@@ -189,9 +190,10 @@ fn a_start_outside_travel_is_refused() {
         }
         let (vc, master) = VirtualController::on_pty_pair(cfg).expect("virtual controller");
         vcs.push(vc);
-        NativeDriver::new(Controller::new(
+        NativeDriver::new(Controller::with_clock(
             SerialTransport::from_port(Box::new(master)),
             setup.links[c].link,
+            Arc::new(clock.clone()),
         ))
     });
     let (plan, _, _) = plan_and_setup();
@@ -200,7 +202,7 @@ fn a_start_outside_travel_is_refused() {
         plan,
         setup,
         drivers,
-        ManualClock::new(),
+        clock,
         log.sender().clone(),
         Arc::new(StopFlags::default()),
         None,

@@ -243,6 +243,56 @@ impl LogSender {
     }
 }
 
+/// What a [`LogSender::capture`] sender received: the daemon's unit tests read a run's record
+/// from memory instead of an MCAP file.
+#[cfg(test)]
+pub(crate) struct Captured {
+    rx: Receiver<Queued>,
+    /// Tick records received so far, in order.
+    pub ticks: Vec<TickRecord>,
+    /// Events received so far, in order: deadline (ns), level, text.
+    pub events: Vec<(u64, Level, String)>,
+}
+
+#[cfg(test)]
+impl LogSender {
+    /// A sender whose messages stay in memory (`capacity` messages without draining; a full
+    /// queue drops and counts, as a real-time run's does).
+    pub(crate) fn capture(capacity: usize) -> (LogSender, Captured) {
+        let (tx, rx) = sync_channel(capacity);
+        let sender = LogSender {
+            tx,
+            blocking: false,
+            dropped: Arc::default(),
+            failure: Arc::default(),
+        };
+        let captured = Captured {
+            rx,
+            ticks: Vec::new(),
+            events: Vec::new(),
+        };
+        (sender, captured)
+    }
+}
+
+#[cfg(test)]
+impl Captured {
+    /// Moves everything queued so far into `ticks` and `events`.
+    pub(crate) fn drain(&mut self) -> &mut Self {
+        while let Ok(q) = self.rx.try_recv() {
+            match q {
+                Queued::Tick(t) => self.ticks.push(t),
+                Queued::Event {
+                    deadline_ns,
+                    level,
+                    message,
+                } => self.events.push((deadline_ns, level, message)),
+            }
+        }
+        self
+    }
+}
+
 /// A running logger: its sender and its thread.
 #[derive(Debug)]
 pub struct Logger {

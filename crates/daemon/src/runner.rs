@@ -53,10 +53,6 @@ use stepper::grbl::GrblDriver;
 use stepper::protocol::AxisStatus;
 use stepper::transport::SerialTransport;
 
-/// Reply timeout on simulated time (`--fast`), where only a lost reply should time out: the
-/// controller client waits in wall time, which a loaded machine stretches.
-pub const SIMULATED_REPLY_TIMEOUT: Duration = Duration::from_millis(500);
-
 /// How long park waits for the controllers to report neutral once the planners rest there,
 /// beyond the execution lag a streaming driver measures.
 pub const PARK_CONFIRM_WITHIN: Duration = Duration::from_secs(3);
@@ -727,8 +723,9 @@ pub enum Peers {
 }
 
 /// The drivers of both controllers on `paths`: each controller's configured driver, or under
-/// `--simulate` the native one (the virtual controllers speak this project's protocol). Under
-/// simulated time the native reply timeout is patient in wall time ([`SIMULATED_REPLY_TIMEOUT`]).
+/// `--simulate` the native one (the virtual controllers speak this project's protocol). Every
+/// driver is timed on the run's `clock` (on simulated time a silent controller costs its reply
+/// timeout in simulated time; see `stepper::clock::Clock::peer_wait`).
 pub fn open_drivers(
     setup: &Setup,
     paths: &PerController<String>,
@@ -746,17 +743,14 @@ pub fn open_drivers(
             drivers.push(Box::new(GrblDriver::new(t, l.grbl.clone(), clock.clone())));
             continue;
         }
-        let mut link = l.link;
-        if peers == (Peers::Virtual { fast: true }) {
-            link.reply_timeout = SIMULATED_REPLY_TIMEOUT;
-        }
         // The virtual controllers are named after their controller (`sim-a`, `sim-b`).
         let name = match peers {
             Peers::Configured => l.identity.clone(),
             Peers::Virtual { .. } => Some(crate::sim::Simulation::name(c)),
         };
         drivers.push(Box::new(
-            NativeDriver::new(Controller::new(t, link)).expecting_name(name),
+            NativeDriver::new(Controller::with_clock(t, l.link, clock.clone()))
+                .expecting_name(name),
         ));
     }
     let [a, b]: [Box<dyn Driver + Send>; 2] = match drivers.try_into() {
@@ -995,3 +989,6 @@ fn not_started(e: ConnectError) -> Summary {
         },
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -20,6 +20,16 @@ pub trait Clock: Send + Sync {
     fn is_simulated(&self) -> bool {
         false
     }
+
+    /// How long one blocking read may wait, in wall time, for a peer's answer that is due by
+    /// `deadline` on this clock. The real clock waits until the deadline. A simulated clock does
+    /// not move while a reader blocks, and its peers (virtual controllers, the logger) run on
+    /// their own threads in wall time, so it gives a wall-time patience instead
+    /// ([`ManualClock::with_peer_patience`]); a reader whose wait ends empty takes the peer as
+    /// silent until the deadline and moves the clock there ([`Clock::sleep_until`]).
+    fn peer_wait(&self, deadline: Duration) -> Duration {
+        deadline.saturating_sub(self.now())
+    }
 }
 
 /// The machine's monotonic clock, `CLOCK_MONOTONIC`, measured from the moment it was started.
@@ -119,15 +129,38 @@ impl SystemClock {
 }
 
 /// A clock that only moves when told to (or slept on); clones share the time.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct ManualClock {
     ns: Arc<AtomicU64>,
+    /// [`Clock::peer_wait`]: how long a read waits in wall time before its peer counts as silent.
+    peer_patience: Duration,
+}
+
+/// [`ManualClock`]'s default wall-time patience for a peer's answer: far beyond what a loaded
+/// machine stretches a virtual controller's answer to (tens of ms seen), so on simulated time
+/// only an answer that never comes (a lost reply, a stalled controller) times out.
+pub const SIMULATED_PEER_PATIENCE: Duration = Duration::from_millis(500);
+
+impl Default for ManualClock {
+    fn default() -> Self {
+        Self {
+            ns: Arc::default(),
+            peer_patience: SIMULATED_PEER_PATIENCE,
+        }
+    }
 }
 
 impl ManualClock {
     /// A clock at time zero.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The same clock (clones share the time) with another wall-time patience for peers
+    /// ([`Clock::peer_wait`]); tests of silent peers use a short one.
+    pub fn with_peer_patience(mut self, patience: Duration) -> Self {
+        self.peer_patience = patience;
+        self
     }
 
     /// Moves the time forward by `d`.
@@ -152,6 +185,10 @@ impl Clock for ManualClock {
     fn is_simulated(&self) -> bool {
         true
     }
+
+    fn peer_wait(&self, _deadline: Duration) -> Duration {
+        self.peer_patience
+    }
 }
 
 impl<C: Clock + ?Sized> Clock for Arc<C> {
@@ -163,6 +200,10 @@ impl<C: Clock + ?Sized> Clock for Arc<C> {
     }
     fn is_simulated(&self) -> bool {
         (**self).is_simulated()
+    }
+
+    fn peer_wait(&self, deadline: Duration) -> Duration {
+        (**self).peer_wait(deadline)
     }
 }
 

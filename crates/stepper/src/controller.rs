@@ -10,8 +10,16 @@
 //! [`ControllerError::NoReply`]; [`LinkConfig::fault_after`] such calls in a row put the link in
 //! the fault state ([`ControllerError::Fault`]) until [`Controller::clear_fault`]. A disconnect
 //! ([`crate::transport::TransportError::Disconnected`]) is reported at once and is permanent.
+//!
+//! Time comes from an injected [`Clock`] ([`Controller::with_clock`]): reply timeouts are
+//! measured on it, and a wait that ends empty on a simulated clock moves that clock to the
+//! timeout (a silent peer costs its timeout in simulated time as it would on a real line; see
+//! [`Clock::peer_wait`]).
 
-use std::time::{Duration, Instant};
+use std::sync::Arc;
+use std::time::Duration;
+
+use crate::clock::{Clock, SharedClock, SystemClock};
 
 use crate::axis::Axis;
 use crate::protocol::{
@@ -165,14 +173,27 @@ pub enum ControllerError {
 }
 
 /// A client of one two-axis controller.
-#[derive(Debug)]
 pub struct Controller<T: Transport> {
     transport: T,
     config: LinkConfig,
+    clock: SharedClock,
     seq: u8,
     asm: LineAssembler,
     stats: LinkStats,
     state: LinkState,
+}
+
+impl<T: Transport + std::fmt::Debug> std::fmt::Debug for Controller<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Controller")
+            .field("transport", &self.transport)
+            .field("config", &self.config)
+            .field("simulated_time", &self.clock.is_simulated())
+            .field("seq", &self.seq)
+            .field("stats", &self.stats)
+            .field("state", &self.state)
+            .finish()
+    }
 }
 
 enum Attempt {
@@ -186,16 +207,24 @@ enum Attempt {
 pub struct PendingCall {
     line: [u8; MAX_LINE],
     len: usize,
-    sent_at: Instant,
+    /// On the controller's clock.
+    sent_at: Duration,
     sent: bool,
 }
 
 impl<T: Transport> Controller<T> {
-    /// A client on `transport` with `config` timing.
+    /// A client on `transport` with `config` timing, timed on the machine's monotonic clock.
     pub fn new(transport: T, config: LinkConfig) -> Self {
+        Self::with_clock(transport, config, Arc::new(SystemClock::start()))
+    }
+
+    /// A client on `transport` with `config` timing, timed on `clock` (the run's clock: real,
+    /// or simulated under `--fast` and in tests).
+    pub fn with_clock(transport: T, config: LinkConfig, clock: SharedClock) -> Self {
         Self {
             transport,
             config,
+            clock,
             seq: 0,
             asm: LineAssembler::new(),
             stats: LinkStats::default(),
@@ -409,7 +438,7 @@ impl<T: Transport> Controller<T> {
         Ok(PendingCall {
             line,
             len,
-            sent_at: Instant::now(),
+            sent_at: self.clock.now(),
             sent,
         })
     }
@@ -462,7 +491,7 @@ impl<T: Transport> Controller<T> {
         if !self.send_line(line)? {
             return Ok(Attempt::Retry);
         }
-        self.await_reply(Instant::now() + self.config.reply_timeout)
+        self.await_reply(self.clock.now() + self.config.reply_timeout)
     }
 
     /// Sends one line; Ok(false) if the write timed out (counted).
@@ -482,22 +511,26 @@ impl<T: Transport> Controller<T> {
     /// Reads until the reply to the current sequence number, a corrupt reply, or `deadline`.
     /// It reads at least once even when the deadline has passed: a reply that arrived while the
     /// host waited on another controller is in the port's buffer and counts.
-    fn await_reply(&mut self, deadline: Instant) -> Result<Attempt, ControllerError> {
+    fn await_reply(&mut self, deadline: Duration) -> Result<Attempt, ControllerError> {
         let mut buf = [0u8; 128];
         let mut first = true;
         loop {
-            let now = Instant::now();
-            if now >= deadline && !first {
+            if self.clock.now() >= deadline && !first {
                 self.stats.timeouts += 1;
                 return Ok(Attempt::Retry);
             }
-            let wait = deadline
-                .saturating_duration_since(now)
-                .max(Duration::from_micros(1));
+            let wait = self.clock.peer_wait(deadline).max(Duration::from_micros(1));
             first = false;
             let n = match self.transport.recv(&mut buf, wait) {
                 Ok(n) => n,
-                Err(TransportError::TimedOut) => continue,
+                Err(TransportError::TimedOut) => {
+                    // On a simulated clock nothing moved time while the read waited: the peer
+                    // stayed silent for the clock's patience, so it is silent until the deadline.
+                    if self.clock.is_simulated() {
+                        self.clock.sleep_until(deadline);
+                    }
+                    continue;
+                }
                 Err(TransportError::Disconnected { detail }) => {
                     return Err(self.disconnected(detail));
                 }
@@ -581,5 +614,77 @@ mod tests {
             LinkConfig::for_tick(Duration::from_millis(30), 2, 3).reply_timeout,
             Duration::from_millis(10)
         );
+    }
+
+    /// A client on a manual clock against an in-memory virtual controller on the same clock.
+    fn on_manual_clock() -> (
+        Controller<crate::virtual_controller::InMemoryController>,
+        crate::virtual_controller::InMemoryHandle,
+        crate::clock::ManualClock,
+    ) {
+        use crate::virtual_controller::{InMemoryController, VirtualConfig};
+        let clock = crate::clock::ManualClock::new();
+        let [level, lift, ..] = crate::axis::paper_platform();
+        let (level, lift) = (
+            level.validate().expect("level"),
+            lift.validate().expect("lift"),
+        );
+        let mut config = VirtualConfig::for_axes("mem", &level, &lift);
+        config.clock = Arc::new(clock.clone());
+        let (line, handle) = InMemoryController::new(config).expect("controller");
+        let link = LinkConfig {
+            reply_timeout: Duration::from_millis(10),
+            retries: 2,
+            fault_after: 2,
+        };
+        (
+            Controller::with_clock(line, link, Arc::new(clock.clone())),
+            handle,
+            clock,
+        )
+    }
+
+    #[test]
+    fn an_answer_costs_no_simulated_time() {
+        let (mut ctl, _, clock) = on_manual_clock();
+        assert_eq!(ctl.identify().expect("ID").name(), "mem");
+        ctl.query().expect("QP");
+        assert_eq!(clock.now(), Duration::ZERO);
+        assert_eq!(ctl.stats().timeouts, 0);
+    }
+
+    #[test]
+    fn a_silent_controller_costs_each_reply_timeout_in_simulated_time() {
+        use crate::virtual_controller::Fault;
+        let (mut ctl, handle, clock) = on_manual_clock();
+        handle.inject(Fault::Stall);
+        // Three attempts of 10 ms each, measured on the manual clock, not in wall time.
+        assert!(matches!(
+            ctl.query(),
+            Err(ControllerError::NoReply { attempts: 3 })
+        ));
+        assert_eq!(clock.now(), Duration::from_millis(30));
+        assert_eq!((ctl.stats().timeouts, ctl.stats().retransmits), (3, 2));
+        // The second failed call in a row is the fault (fault_after = 2).
+        assert!(matches!(ctl.query(), Err(ControllerError::Fault { .. })));
+        assert_eq!(clock.now(), Duration::from_millis(60));
+        assert_eq!(ctl.state(), LinkState::Faulted);
+    }
+
+    #[test]
+    fn a_dropped_reply_is_sent_again_after_one_timeout() {
+        use crate::virtual_controller::Fault;
+        let (mut ctl, handle, clock) = on_manual_clock();
+        ctl.identify().expect("ID");
+        handle.inject(Fault::DropReplies(1));
+        ctl.query().expect("QP after one retransmission");
+        assert_eq!(clock.now(), Duration::from_millis(10));
+        assert_eq!((ctl.stats().timeouts, ctl.stats().retransmits), (1, 1));
+        // A corrupt reply is seen at once: retransmitted without waiting out the timeout.
+        handle.inject(Fault::CorruptReplies(1));
+        ctl.query().expect("QP after a corrupt reply");
+        assert_eq!(clock.now(), Duration::from_millis(10));
+        assert_eq!(ctl.stats().corrupt_replies, 1);
+        assert_eq!(ctl.stats().retransmits, 2);
     }
 }
