@@ -2,19 +2,20 @@
 //! pseudo-terminal loopback, read back from its MCAP log.
 
 use crate::util::{LogContents, files_ending, platformd_bin, read_log, temp_dir, workspace_root};
+use daemon::logformat::Topic;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use stepper::axis::paper_platform;
 
 const TICK_S: f64 = 1.0 / 50.0;
-const PER_TICK_TOPICS: [&str; 6] = [
-    "/ship/motion",
-    "/terminal/motion",
-    "/platform/target",
-    "/platform/command",
-    "/platform/feedback",
-    "/tick",
+const PER_TICK_TOPICS: [Topic; 6] = [
+    Topic::ShipMotion,
+    Topic::TerminalMotion,
+    Topic::PlatformTarget,
+    Topic::PlatformCommand,
+    Topic::PlatformFeedback,
+    Topic::Tick,
 ];
 const AXES: [&str; 4] = ["level", "lift", "swing", "rotary"];
 
@@ -45,7 +46,7 @@ fn only_log(dir: &Path) -> PathBuf {
 }
 
 fn events(log: &LogContents) -> Vec<String> {
-    log.topic("/events")
+    log.topic(Topic::Events)
         .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
         .collect()
 }
@@ -85,7 +86,7 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
     let log = read_log(&path, false);
     assert!(!log.truncated);
 
-    let ticks = log.topic("/tick").count();
+    let ticks = log.topic(Topic::Tick).count();
     // Ramp-in 10 s, 120 s, ramp-out 10 s, at 50 Hz.
     assert!(ticks >= 6500, "{ticks} ticks");
     for topic in PER_TICK_TOPICS {
@@ -96,11 +97,11 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
         );
     }
     assert_eq!(
-        log.topic("/tf").count(),
+        log.topic(Topic::Tf).count(),
         2 * ticks,
         "/tf: ship and platform each tick"
     );
-    assert!(log.topic("/events").count() >= 2);
+    assert!(log.topic(Topic::Events).count() >= 2);
     let ev = events(&log);
     assert!(
         ev.iter().any(|e| e.contains("ramping in")),
@@ -112,7 +113,7 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
     );
 
     // Timestamps: one monotonic timeline, one tick apart.
-    let times: Vec<u64> = log.topic("/tick").map(|m| m.log_time_ns).collect();
+    let times: Vec<u64> = log.topic(Topic::Tick).map(|m| m.log_time_ns).collect();
     assert!(
         times.windows(2).all(|w| w[1] - w[0] == 20_000_000),
         "ticks 20 ms apart on the log timeline"
@@ -126,15 +127,15 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
         let res = axis.resolution_m_or_rad();
         let cfg = &platform[i];
         let cmd: Vec<f64> = log
-            .topic("/platform/command")
+            .topic(Topic::PlatformCommand)
             .map(|m| m.json[*name]["position"].as_f64().expect("position"))
             .collect();
         let cmd_usteps: Vec<i64> = log
-            .topic("/platform/command")
+            .topic(Topic::PlatformCommand)
             .map(|m| m.json[*name]["usteps"].as_i64().expect("usteps"))
             .collect();
         let fb_usteps: Vec<i64> = log
-            .topic("/platform/feedback")
+            .topic(Topic::PlatformFeedback)
             .map(|m| m.json[*name]["usteps"].as_i64().expect("usteps"))
             .collect();
         for w in cmd.windows(3) {
@@ -181,7 +182,7 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
     let sigma: Vec<f64> = (0..6).map(|i| components.variance(1 + i).sqrt()).collect();
     let mut compared = 0;
     for m in log
-        .topic("/ship/motion")
+        .topic(Topic::ShipMotion)
         .filter(|m| m.json["sea_t_s"].as_f64().unwrap_or(0.0) > 0.0)
     {
         let t = m.json["sea_t_s"].as_f64().expect("sea time");
@@ -273,7 +274,7 @@ fn sigterm_ramps_out_parks_and_exits_zero() {
     );
     assert!(ev.iter().any(|e| e.contains("stop requested")), "{ev:?}");
     let phases: Vec<String> = log
-        .topic("/platform/target")
+        .topic(Topic::PlatformTarget)
         .map(|m| m.json["phase"].as_str().unwrap_or_default().to_owned())
         .collect();
     assert!(
@@ -281,7 +282,7 @@ fn sigterm_ramps_out_parks_and_exits_zero() {
         "ramped out, then parked"
     );
     let last = log
-        .topic("/platform/command")
+        .topic(Topic::PlatformCommand)
         .last()
         .expect("commands")
         .json
@@ -342,13 +343,13 @@ fn sigkill_loses_at_most_a_second() {
     assert_eq!(partial.len(), 1);
     let log = read_log(&partial[0], true);
     let last = log
-        .topic("/tick")
+        .topic(Topic::Tick)
         .map(|m| m.log_time_ns)
         .max()
         .expect("ticks were logged");
     let lost_s = (killed_unix_ns as f64 - last as f64) / 1e9;
     assert!(lost_s < 1.0, "the log ends {lost_s:.3} s before the kill");
-    assert!(log.topic("/tick").count() > 100);
+    assert!(log.topic(Topic::Tick).count() > 100);
 }
 
 // Bad profiles and configs: exit 2, a message naming the problem, no log file at all.
@@ -483,10 +484,10 @@ fn injected_faults_end_as_documented() {
                 "{fault}: {ev:?}"
             );
             // Stopped at once: the run ended well before its 10 s plus ramps.
-            let last = log.topic("/tick").count();
+            let last = log.topic(Topic::Tick).count();
             assert!(last < 5 * 50 + 10, "{fault}: {last} ticks");
         } else {
-            assert!(log.topic("/tick").count() > 1000);
+            assert!(log.topic(Topic::Tick).count() > 1000);
         }
     }
 }
@@ -638,11 +639,14 @@ fn fast_run_with_a_tiny_log_queue_loses_nothing() {
     );
     let log = read_log(&only_log(&dir), false);
     assert_eq!(
-        log.topic("/tick").count(),
-        log.topic("/platform/command").count()
+        log.topic(Topic::Tick).count(),
+        log.topic(Topic::PlatformCommand).count()
     );
     // 10 s of sea time (ramp-in included) and a 2 s ramp-out at 50 Hz.
-    assert!(log.topic("/tick").count() >= 12 * 50, "all ticks logged");
+    assert!(
+        log.topic(Topic::Tick).count() >= 12 * 50,
+        "all ticks logged"
+    );
     let ev = events(&log);
     assert!(
         ev.last()

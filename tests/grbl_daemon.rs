@@ -6,6 +6,7 @@
 
 use super::{sim_exe, sim_lock};
 use crate::util::{files_ending, pty_lock, read_log, temp_dir};
+use daemon::logformat::Topic;
 use serialport::{SerialPort, TTYPort};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -221,7 +222,7 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
     let logs = files_ending(&dir, ".mcap");
     let log = read_log(logs.last().expect("a log"), false);
     let events: Vec<String> = log
-        .topic("/events")
+        .topic(Topic::Events)
         .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
         .collect();
     assert!(
@@ -229,7 +230,7 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
         "{events:?}"
     );
     // Positions within travel on the GRBL axes, and a final report at neutral.
-    for m in log.topic("/platform/feedback") {
+    for m in log.topic(Topic::PlatformFeedback) {
         let level_mm = m.json["level"]["position"].as_f64().expect("level") * 1e3;
         let lift_mm = m.json["lift"]["position"].as_f64().expect("lift") * 1e3;
         assert!((0.0..=400.0).contains(&level_mm) && (0.0..=75.0).contains(&lift_mm));

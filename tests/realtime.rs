@@ -3,6 +3,7 @@
 //! every setting is either applied or warned about, never silently dropped.
 
 use crate::util::{files_ending, platformd_bin, read_log, temp_dir, workspace_root};
+use daemon::logformat::Topic;
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -49,7 +50,7 @@ fn events(dir: &Path) -> Vec<(u64, String)> {
     let logs = files_ending(dir, ".mcap");
     assert_eq!(logs.len(), 1, "{logs:?}");
     read_log(&logs[0], false)
-        .topic("/events")
+        .topic(Topic::Events)
         .map(|m| {
             (
                 m.json["level"].as_u64().unwrap_or(0),

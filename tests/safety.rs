@@ -7,6 +7,7 @@ use crate::util::{files_ending, platformd_bin, pty_lock, read_log, temp_dir, wor
 use daemon::axes::{AxisId, ControllerId, PerController};
 use daemon::config::Config;
 use daemon::log::{Logger, Phase, RunInfo};
+use daemon::logformat::Topic;
 use daemon::outcome::Ending;
 use daemon::runner::{ConnectError, Peers, Runner, StopFlags, open_drivers};
 use daemon::setup::Setup;
@@ -256,11 +257,11 @@ fn park_after_a_short_ramp_ends_exactly_at_neutral_within_the_limits() {
     let logs = files_ending(&dir, ".mcap");
     let log = read_log(&logs[0], false);
     let setup = Setup::new(&Config::load(&cfg).expect("config")).expect("setup");
-    let cmds: Vec<_> = log.topic("/platform/command").collect();
-    let fbs: Vec<_> = log.topic("/platform/feedback").collect();
+    let cmds: Vec<_> = log.topic(Topic::PlatformCommand).collect();
+    let fbs: Vec<_> = log.topic(Topic::PlatformFeedback).collect();
     // After skipped ticks the controllers had come to rest: the next step counts from rest.
     let resumed: Vec<bool> = log
-        .topic("/tick")
+        .topic(Topic::Tick)
         .map(|m| m.json["skipped_before"].as_u64().unwrap_or(0) > 0)
         .collect();
     assert_eq!(resumed.len(), cmds.len());

@@ -51,31 +51,13 @@ pub struct LogContents {
     pub truncated: bool,
 }
 
-/// A topic given by its `daemon::logformat::Topic` (or, in older tests, by its name).
-pub trait TopicName {
-    fn topic_name(&self) -> &str;
-}
-
-impl TopicName for &str {
-    fn topic_name(&self) -> &str {
-        self
-    }
-}
-
-impl TopicName for daemon::logformat::Topic {
-    fn topic_name(&self) -> &str {
-        self.name()
-    }
-}
-
 impl LogContents {
-    pub fn topic<'a>(
-        &'a self,
-        topic: impl TopicName + 'a,
-    ) -> impl Iterator<Item = &'a LogMessage> + 'a {
+    /// The messages of `topic`, in file order (topics are named only by
+    /// `daemon::logformat::Topic`).
+    pub fn topic(&self, topic: daemon::logformat::Topic) -> impl Iterator<Item = &LogMessage> + '_ {
         self.messages
             .iter()
-            .filter(move |m| m.topic == topic.topic_name())
+            .filter(move |m| m.topic == topic.name())
     }
 }
 

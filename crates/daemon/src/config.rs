@@ -314,8 +314,9 @@ impl Config {
                             s.span(),
                             key,
                             format!(
-                                "{} is not allowed: one of 5, 10, 20, 25, 40, 50, 100, 125",
-                                s.get_ref()
+                                "{} is not allowed: one of {}",
+                                s.get_ref(),
+                                MicrostepDivision::allowed_text()
                             ),
                         )
                     }),

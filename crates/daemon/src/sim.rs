@@ -15,8 +15,8 @@ pub struct Simulation {
     pub controllers: PerController<Arc<VirtualController>>,
     /// Paths a host opens.
     pub paths: PerController<String>,
-    // The slave ends stay open so the ptys do not hang up between opens.
-    _slaves: Vec<serialport::TTYPort>,
+    /// The ptys' slave sides, held open while the simulation runs.
+    _ptys: Vec<stepper::virtual_controller::PtyEndpoint>,
 }
 
 impl Simulation {
@@ -29,7 +29,7 @@ impl Simulation {
     ) -> anyhow::Result<Simulation> {
         let mut controllers = Vec::new();
         let mut paths = Vec::new();
-        let mut slaves = Vec::new();
+        let mut ptys = Vec::new();
         for c in ControllerId::ALL {
             let [a, b] = axes.of(c);
             let mut cfg = VirtualConfig::for_axes(&Simulation::name(c), a, b);
@@ -37,16 +37,11 @@ impl Simulation {
                 cfg.clock = clock.clone();
             }
             cfg.line = lines[c];
-            let (master, slave) =
-                serialport::TTYPort::pair().context("cannot create a pseudo-terminal pair")?;
-            let path =
-                serialport::SerialPort::name(&slave).context("the pseudo-terminal has no path")?;
-            controllers.push(Arc::new(
-                VirtualController::spawn(master, cfg)
-                    .context("cannot start a virtual controller")?,
-            ));
-            paths.push(path);
-            slaves.push(slave);
+            let (controller, pty) = VirtualController::on_pty_path(cfg)
+                .context("cannot start a virtual controller on a pseudo-terminal")?;
+            controllers.push(Arc::new(controller));
+            paths.push(pty.path.clone());
+            ptys.push(pty);
         }
         let [a, b]: [Arc<VirtualController>; 2] = match controllers.try_into() {
             Ok(x) => x,
@@ -59,7 +54,7 @@ impl Simulation {
         Ok(Simulation {
             controllers: PerController([a, b]),
             paths: PerController([pa, pb]),
-            _slaves: slaves,
+            _ptys: ptys,
         })
     }
 

@@ -25,7 +25,8 @@ pub const MICROSTEP_DIVISIONS: [u32; 8] = [5, 10, 20, 25, 40, 50, 100, 125];
 pub enum AxisError {
     /// The microstep division is not one the controllers support.
     #[error(
-        "microstep division {value} is not supported; allowed: 5, 10, 20, 25, 40, 50, 100, 125"
+        "microstep division {value} is not supported; allowed: {}",
+        MicrostepDivision::allowed_text()
     )]
     InvalidMicrostepDivision {
         /// The refused division.
@@ -93,6 +94,11 @@ impl MicrostepDivision {
         } else {
             Err(AxisError::InvalidMicrostepDivision { value })
         }
+    }
+
+    /// [`MICROSTEP_DIVISIONS`] as messages list them: `5, 10, 20, ...`.
+    pub fn allowed_text() -> String {
+        MICROSTEP_DIVISIONS.map(|d| d.to_string()).join(", ")
     }
 
     /// Microsteps per full step.

@@ -269,6 +269,25 @@ impl VirtualController {
         Ok((Self::spawn(slave, config)?, master))
     }
 
+    /// Creates a pty pair, serves its master side, and returns the slave side's path for a
+    /// host to open by name (as it opens a real serial port), with the slave held open.
+    pub fn on_pty_path(config: VirtualConfig) -> Result<(Self, PtyEndpoint), VirtualError> {
+        let (master, slave) = serialport::TTYPort::pair().map_err(VirtualError::Pty)?;
+        let path = serialport::SerialPort::name(&slave).ok_or_else(|| {
+            VirtualError::Pty(serialport::Error::new(
+                serialport::ErrorKind::NoDevice,
+                "the pseudo-terminal has no path",
+            ))
+        })?;
+        Ok((
+            Self::spawn(master, config)?,
+            PtyEndpoint {
+                path,
+                _slave: slave,
+            },
+        ))
+    }
+
     /// Injects a fault.
     pub fn inject(&self, fault: Fault) {
         let mut f = lock(&self.shared.faults);
@@ -433,6 +452,16 @@ impl AxisModel {
         }
         AxisStatus(s)
     }
+}
+
+/// The host's side of a virtual controller's pseudo-terminal ([`VirtualController::on_pty_path`]).
+#[derive(Debug)]
+pub struct PtyEndpoint {
+    /// The slave side's path (e.g. `/dev/pts/7`), to open as a serial port.
+    pub path: String,
+    /// Held open so that the pty does not hang up while no host has it open, and hosts can come
+    /// and go.
+    _slave: serialport::TTYPort,
 }
 
 struct Model {
@@ -784,17 +813,13 @@ pub fn serve_sim_controller(
     let b = find(names[1])?.validate()?;
     let mut config = VirtualConfig::for_axes(&format!("sim-{}-{}", names[0], names[1]), &a, &b);
     config.line = line;
-    let (master, slave) = serialport::TTYPort::pair().map_err(VirtualError::Pty)?;
-    let path = serialport::SerialPort::name(&slave).unwrap_or_default();
-    // The controller serves the master side; `slave` stays open here so that the pty does not
-    // hang up while no host has it open, and hosts can come and go.
-    let ctl = VirtualController::spawn(master, config)?;
-    ready(&path);
+    let (ctl, pty) = VirtualController::on_pty_path(config)?;
+    ready(&pty.path);
     while !stop.load(Ordering::SeqCst) && !ctl.is_finished() {
         std::thread::sleep(Duration::from_millis(20));
     }
     let stats = ctl.stop();
-    drop(slave);
+    drop(pty);
     stats
 }
 
