@@ -164,19 +164,32 @@ fn check_grbl(
     .map_err(|e| format!("baud / grbl: {e}"))
 }
 
+/// Why a tick rate gives no usable period.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum TickRateError {
+    /// Not finite, or not positive.
+    #[error("{tick_hz} is out of range: allowed 0 < tick_hz <= 1000000")]
+    NotPositive {
+        /// The rate given, Hz.
+        tick_hz: f64,
+    },
+    /// A period beyond what the loop takes (shorter than 1 us or longer than an hour).
+    #[error("{tick_hz} is out of range: allowed 1/3600 <= tick_hz <= 1000000")]
+    OutOfRange {
+        /// The rate given, Hz.
+        tick_hz: f64,
+    },
+}
+
 /// The tick period of `tick_hz`, or why it has none (not finite, not positive, beyond what a
 /// `Duration` holds, or shorter than a microsecond).
-pub fn tick_period(tick_hz: f64) -> Result<Duration, String> {
+pub fn tick_period(tick_hz: f64) -> Result<Duration, TickRateError> {
     if !(tick_hz.is_finite() && tick_hz > 0.0) {
-        return Err(format!(
-            "{tick_hz} is out of range: allowed 0 < tick_hz <= 1000000"
-        ));
+        return Err(TickRateError::NotPositive { tick_hz });
     }
     match Duration::try_from_secs_f64(1.0 / tick_hz) {
         Ok(p) if p >= Duration::from_micros(1) && p <= Duration::from_secs(3600) => Ok(p),
-        _ => Err(format!(
-            "{tick_hz} is out of range: allowed 1/3600 <= tick_hz <= 1000000"
-        )),
+        _ => Err(TickRateError::OutOfRange { tick_hz }),
     }
 }
 
