@@ -22,34 +22,7 @@ const MIN_BEAM_X: f64 = 1e-3;
 ///   turned into the link frame as a vector.
 ///
 /// Velocity and acceleration are the exact time derivatives.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct TerminalMotion {
-    /// x_L, y_L, z_L (m), theta_XL, theta_YL, theta_ZL (rad).
-    pub position: [f64; DOF_COUNT],
-    /// d/dt of `position`.
-    pub velocity: [f64; DOF_COUNT],
-    /// d^2/dt^2 of `position`.
-    pub acceleration: [f64; DOF_COUNT],
-}
-
-impl TerminalMotion {
-    /// The motion of one component as a [`Kinematic`] (`Dof::Surge` is x_L, ..., `Dof::Yaw`
-    /// is theta_ZL).
-    pub fn dof(&self, dof: Dof) -> Kinematic {
-        let i = dof.index();
-        Kinematic {
-            position: self.position[i],
-            velocity: self.velocity[i],
-            acceleration: self.acceleration[i],
-        }
-    }
-
-    fn set(&mut self, i: usize, k: Kinematic) {
-        self.position[i] = k.position;
-        self.velocity[i] = k.velocity;
-        self.acceleration[i] = k.acceleration;
-    }
-}
+pub type TerminalMotion = wave::SixDofMotion;
 
 /// The platform's 4-DOF vector S (eq. 23) at sea scale, link frame, with exact derivatives.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

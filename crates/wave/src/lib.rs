@@ -39,7 +39,7 @@ pub mod transfer;
 
 pub use error::{ModelError, Param};
 pub use eval::{Evaluator, TickEvaluator, evaluate_reference};
-pub use motion::{DOF_COUNT, Dof, Kinematic, SeaState, ShipMotion};
+pub use motion::{DOF_COUNT, Dof, Kinematic, SeaState, ShipMotion, SixDofMotion};
 pub use plan::{
     Band, Components, DofComponents, DofModel, Encounter, Excitation, ModelConfig, PhaseMode,
     Series,

@@ -78,12 +78,13 @@ pub struct Kinematic {
     pub acceleration: f64,
 }
 
-/// The ship's 6-DOF motion Y(t) at one instant (paper eq. 17), body frame, SI units, indexed by
-/// [`Dof::index`]: translations in m, m/s, m/s^2; rotations in rad, rad/s, rad/s^2.
-/// Velocity and acceleration are the exact time derivatives of the position.
+/// A 6-DOF motion at one instant: three translations (m, m/s, m/s^2) and three rotations
+/// (rad, rad/s, rad/s^2), indexed by [`Dof::index`], with velocity and acceleration the exact
+/// time derivatives of the position. The frame is the user's: the ship's body frame for
+/// [`ShipMotion`], the link frame for the terminal's motion (`kinematics::TerminalMotion`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ShipMotion {
-    /// Displacement from rest: surge, sway, heave (m), roll, pitch, yaw (rad).
+pub struct SixDofMotion {
+    /// Translations (m), then rotations (rad).
     pub position: [f64; DOF_COUNT],
     /// d/dt of `position`.
     pub velocity: [f64; DOF_COUNT],
@@ -91,7 +92,7 @@ pub struct ShipMotion {
     pub acceleration: [f64; DOF_COUNT],
 }
 
-impl ShipMotion {
+impl SixDofMotion {
     /// The motion of one DOF as a [`Kinematic`].
     pub fn dof(&self, dof: Dof) -> Kinematic {
         let i = dof.index();
@@ -101,7 +102,18 @@ impl ShipMotion {
             acceleration: self.acceleration[i],
         }
     }
+
+    /// Sets component `i` (0-5, [`Dof::index`]) from a [`Kinematic`].
+    pub fn set(&mut self, i: usize, k: Kinematic) {
+        self.position[i] = k.position;
+        self.velocity[i] = k.velocity;
+        self.acceleration[i] = k.acceleration;
+    }
 }
+
+/// The ship's 6-DOF motion Y(t) at one instant (paper eq. 17), body frame: surge, sway, heave
+/// (m), roll, pitch, yaw (rad) displacements from rest, with exact derivatives.
+pub type ShipMotion = SixDofMotion;
 
 /// Everything the model says about one instant: the wave elevation at the centre of gravity
 /// (paper eq. 15, m) and the ship's motion (eq. 17).
