@@ -9,14 +9,12 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use stepper::axis::paper_platform;
 
 const TICK_S: f64 = 1.0 / 50.0;
-const PER_TICK_TOPICS: [Topic; 6] = [
-    Topic::ShipMotion,
-    Topic::TerminalMotion,
-    Topic::PlatformTarget,
-    Topic::PlatformCommand,
-    Topic::PlatformFeedback,
-    Topic::Tick,
-];
+/// The topics with one message per tick: every topic of every run but the events and `/tf`.
+fn per_tick_topics() -> impl Iterator<Item = Topic> {
+    Topic::ALL
+        .into_iter()
+        .filter(|t| !matches!(t, Topic::Events | Topic::Tf))
+}
 const AXES: [&str; 4] = ["level", "lift", "swing", "rotary"];
 
 fn storm() -> PathBuf {
@@ -89,7 +87,7 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
     let ticks = log.topic(Topic::Tick).count();
     // Ramp-in 10 s, 120 s, ramp-out 10 s, at 50 Hz.
     assert!(ticks >= 6500, "{ticks} ticks");
-    for topic in PER_TICK_TOPICS {
+    for topic in per_tick_topics() {
         assert_eq!(
             log.topic(topic).count(),
             ticks,
