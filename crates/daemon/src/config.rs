@@ -34,6 +34,10 @@ struct RawConfig {
     link: Option<RawLink>,
     log: Option<RawLog>,
     realtime: Option<crate::realtime::RawRealtime>,
+    // `[feed]` and `[terminal]` are validated by their own modules on the same text (they
+    // re-read it with spans, so their errors are located).
+    feed: Option<toml::Value>,
+    terminal: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -204,6 +208,10 @@ pub struct Config {
     pub queue_ticks: usize,
     /// Real-time settings of the tick thread (`[realtime]`; all off by default).
     pub realtime: crate::realtime::RealtimeConfig,
+    /// The ship-sensor feed to the terminal (`[feed]`; None: no table).
+    pub feed: Option<crate::feed::FeedConfig>,
+    /// The terminal's status input (`[terminal]`; None: no table).
+    pub terminal: Option<crate::terminal::TerminalConfig>,
 }
 
 impl Config {
@@ -239,6 +247,8 @@ impl Config {
             log_dir: None,
             queue_ticks: 4096,
             realtime: crate::realtime::RealtimeConfig::default(),
+            feed: None,
+            terminal: None,
         }
     }
 
@@ -507,6 +517,12 @@ impl Config {
             )? as usize;
         }
         c.realtime = crate::realtime::parse(raw.realtime.as_ref(), path, text)?;
+        if raw.feed.is_some() {
+            c.feed = crate::feed::FeedConfig::from_toml(path, text)?;
+        }
+        if raw.terminal.is_some() {
+            c.terminal = crate::terminal::TerminalConfig::from_toml(path, text)?;
+        }
         Ok(c)
     }
 }
@@ -699,6 +715,31 @@ mod tests {
                 .expect_err("unknown")
                 .message
                 .contains("bogus")
+        );
+    }
+
+    // [feed] and [terminal] are accepted, validated by their modules, errors located.
+    #[test]
+    fn feed_and_terminal_tables() {
+        let c = parse("").expect("ok");
+        assert!(c.feed.is_none() && c.terminal.is_none());
+        let c = parse(
+            "tick_hz = 50\n[feed]\nudp = \"127.0.0.1:10110\"\nlatency_s = 0.05\n[terminal]\nudp = \"127.0.0.1:10111\"\nsilence_s = 0.5\n",
+        )
+        .expect("ok");
+        let f = c.feed.expect("feed");
+        assert_eq!(f.latency_s, 0.05);
+        assert_eq!(c.terminal.expect("terminal").silence_s, 0.5);
+        let e = parse("[feed]\nudp = \"127.0.0.1:1\"\nrate_hz = 500\n").expect_err("rate");
+        assert_eq!(
+            (e.key.as_deref(), e.line_col.map(|l| l.0)),
+            (Some("feed.rate_hz"), Some(3))
+        );
+        assert!(e.message.contains("200"), "{e}");
+        let e = parse("\n[terminal]\nudp = \"nowhere\"\n").expect_err("addr");
+        assert_eq!(
+            (e.key.as_deref(), e.line_col.map(|l| l.0)),
+            (Some("terminal.udp"), Some(3))
         );
     }
 

@@ -684,6 +684,8 @@ pub struct FeedStats {
     pub no_data: u64,
     /// Periods skipped because the thread was late by a whole period or more.
     pub late_periods: u64,
+    /// [`Pacing::RunTime`]: samples fully handled (their sentences sent).
+    pub taken: u64,
 }
 
 #[derive(Default)]
@@ -696,10 +698,13 @@ struct Counters {
     format_errors: AtomicU64,
     no_data: AtomicU64,
     late_periods: AtomicU64,
+    taken: AtomicU64,
 }
 
 impl Counters {
     fn snapshot(&self) -> FeedStats {
+        // `taken` first, with acquire: every count made before it was bumped is then seen.
+        let taken = self.taken.load(Ordering::Acquire);
         let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
         FeedStats {
             offered: g(&self.offered),
@@ -710,6 +715,7 @@ impl Counters {
             format_errors: g(&self.format_errors),
             no_data: g(&self.no_data),
             late_periods: g(&self.late_periods),
+            taken,
         }
     }
 }
@@ -756,8 +762,22 @@ impl Sink {
     }
 }
 
+/// What times the feed's sentences.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pacing {
+    /// Every `1 / rate_hz` of wall time (a device on a real wire; real-time runs).
+    #[default]
+    Wall,
+    /// Every `1 / rate_hz` of the samples' own time, as they arrive, and [`Feed::offer`] waits
+    /// for room in the queue instead of dropping: for simulated time (`--fast`), where the run
+    /// goes faster than the wall clock and has no deadline to protect. The sentences then
+    /// describe exactly the run times k / rate_hz - latency_s.
+    RunTime,
+}
+
 /// The running feed: the tick side of the queue and the thread's counters.
 pub struct Feed {
+    pacing: Pacing,
     tx: Option<SyncSender<AttitudeSample>>,
     counters: Arc<Counters>,
     stop: Arc<AtomicBool>,
@@ -776,6 +796,11 @@ impl Feed {
     /// Opens the output and starts the feed thread: `Ok(None)` when `config` has no output
     /// (nothing is sent).
     pub fn start(config: &FeedConfig) -> Result<Option<Feed>, FeedError> {
+        Feed::start_paced(config, Pacing::Wall)
+    }
+
+    /// [`Feed::start`] with the given pacing.
+    pub fn start_paced(config: &FeedConfig, pacing: Pacing) -> Result<Option<Feed>, FeedError> {
         let Some(output) = &config.output else {
             return Ok(None);
         };
@@ -796,9 +821,13 @@ impl Feed {
         };
         let thread = std::thread::Builder::new()
             .name("feed".into())
-            .spawn(move || worker.run())
+            .spawn(move || match pacing {
+                Pacing::Wall => worker.run(),
+                Pacing::RunTime => worker.run_on_samples(),
+            })
             .map_err(FeedError::Thread)?;
         Ok(Some(Feed {
+            pacing,
             tx: Some(tx),
             counters,
             stop,
@@ -812,6 +841,12 @@ impl Feed {
     pub fn offer(&self, sample: AttitudeSample) {
         bump(&self.counters.offered);
         let Some(tx) = &self.tx else { return };
+        if self.pacing == Pacing::RunTime {
+            if tx.send(sample).is_err() {
+                bump(&self.counters.dropped);
+            }
+            return;
+        }
         match tx.try_send(sample) {
             Ok(()) => {}
             Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
@@ -897,6 +932,33 @@ impl Worker {
         }
     }
 
+    /// [`Pacing::RunTime`]: a period is due whenever the newest sample reaches its time.
+    fn run_on_samples(mut self) {
+        let period = 1.0 / self.config.rate_hz;
+        let mut next: Option<f64> = None;
+        while let Ok(s) = self.rx.recv() {
+            if self.stop.load(Ordering::Relaxed) {
+                return;
+            }
+            let newest = s.t_s;
+            self.push(s);
+            // The first period is one period after the first sample (a restarted timeline
+            // starts again).
+            let due = match next {
+                Some(t) if t - period <= newest => t,
+                _ => newest + period,
+            };
+            let mut due = due;
+            while due <= newest {
+                self.emit_at(due - self.config.latency_s);
+                due += period;
+            }
+            next = Some(due);
+            // After the sends: a waiter that sees it counted sees the sentences counted too.
+            self.counters.taken.fetch_add(1, Ordering::SeqCst);
+        }
+    }
+
     fn push(&mut self, s: AttitudeSample) {
         if !s.t_s.is_finite() {
             return;
@@ -948,7 +1010,12 @@ impl Worker {
         };
         // The run's time now, from the newest sample and the wall time since it arrived.
         let now_t = t + arrived.elapsed().as_secs_f64();
-        let Some(s) = self.at(now_t - self.config.latency_s) else {
+        self.emit_at(now_t - self.config.latency_s);
+    }
+
+    /// Sends the sentences of the attitude at run time `t` (with the noise).
+    fn emit_at(&mut self, t: f64) {
+        let Some(s) = self.at(t) else {
             bump(&self.counters.no_data);
             return;
         };

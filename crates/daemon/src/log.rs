@@ -159,6 +159,13 @@ enum Queued {
         level: Level,
         message: String,
     },
+    /// A `/terminal/link` record; its log time is its arrival (on the log's timeline).
+    Link(crate::logformat::TerminalLinkMsg),
+    /// A `/campaign/segment` message at `deadline_ns`.
+    Segment {
+        deadline_ns: u64,
+        msg: Box<crate::logformat::CampaignSegmentMsg>,
+    },
 }
 
 impl std::fmt::Debug for Queued {
@@ -219,6 +226,27 @@ impl LogSender {
             return self.tx.send(msg).is_ok() || self.count_drop();
         }
         self.tx.try_send(msg).is_ok() || self.count_drop()
+    }
+
+    /// Queues a `/terminal/link` record (no allocation); false (and counted) if the queue is
+    /// full (with `blocking`: waits). Its `arrival_unix_ns` is its log time.
+    pub fn link(&self, msg: crate::logformat::TerminalLinkMsg) -> bool {
+        if self.blocking {
+            return self.tx.send(Queued::Link(msg)).is_ok() || self.count_drop();
+        }
+        self.tx.try_send(Queued::Link(msg)).is_ok() || self.count_drop()
+    }
+
+    /// Queues a `/campaign/segment` message at `deadline_ns` since the start (rare: allocates).
+    pub fn segment(&self, deadline_ns: u64, msg: crate::logformat::CampaignSegmentMsg) -> bool {
+        let q = Queued::Segment {
+            deadline_ns,
+            msg: Box::new(msg),
+        };
+        if self.blocking {
+            return self.tx.send(q).is_ok() || self.count_drop();
+        }
+        self.tx.try_send(q).is_ok() || self.count_drop()
     }
 
     fn count_drop(&self) -> bool {
@@ -630,6 +658,8 @@ struct Writer {
     path: PathBuf,
     /// Channel id per topic, indexed by `Topic as usize`.
     channels: [u16; Topic::ALL.len()],
+    /// Channels of [`Topic::OPTIONAL`], added when first written.
+    optional: [Option<u16>; Topic::OPTIONAL.len()],
     start_unix_ns: u64,
     seq: u32,
     messages: u64,
@@ -666,6 +696,7 @@ impl Writer {
             mcap,
             path: path.to_owned(),
             channels,
+            optional: [None; Topic::OPTIONAL.len()],
             start_unix_ns: info.start_unix_ns,
             seq: 0,
             messages: 0,
@@ -718,12 +749,33 @@ impl Writer {
         Ok(())
     }
 
+    /// The channel of `topic`, adding an optional topic's schema and channel on first use.
+    fn channel(&mut self, topic: Topic) -> Result<u16, LogError> {
+        let Some(i) = Topic::OPTIONAL.iter().position(|t| *t == topic) else {
+            return Ok(self.channels[topic as usize]);
+        };
+        if let Some(c) = self.optional[i] {
+            return Ok(c);
+        }
+        let schema = self
+            .mcap
+            .add_schema(topic.schema_name(), SCHEMA_ENCODING, &topic.schema_bytes())
+            .map_err(|e| self.err(e))?;
+        let c = self
+            .mcap
+            .add_channel(schema, topic.name(), MESSAGE_ENCODING, &BTreeMap::new())
+            .map_err(|e| self.err(e))?;
+        self.optional[i] = Some(c);
+        Ok(c)
+    }
+
     fn put(&mut self, topic: Topic, log_ns: u64, value: &impl Serialize) -> Result<(), LogError> {
+        let channel_id = self.channel(topic)?;
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, value).map_err(LogError::Encode)?;
         self.seq = self.seq.wrapping_add(1);
         let header = MessageHeader {
-            channel_id: self.channels[topic as usize],
+            channel_id,
             sequence: self.seq,
             log_time: log_ns,
             publish_time: log_ns,
@@ -751,6 +803,18 @@ impl Writer {
                 } => {
                     let ns = self.start_unix_ns + deadline_ns;
                     self.put(Topic::Events, ns, &EventMsg::new(ns, level, message))?;
+                    deadline_ns
+                }
+                Queued::Link(msg) => {
+                    self.put(Topic::TerminalLink, msg.arrival_unix_ns, &msg)?;
+                    msg.arrival_unix_ns.saturating_sub(self.start_unix_ns)
+                }
+                Queued::Segment { deadline_ns, msg } => {
+                    self.put(
+                        Topic::CampaignSegment,
+                        self.start_unix_ns + deadline_ns,
+                        &*msg,
+                    )?;
                     deadline_ns
                 }
             };

@@ -35,7 +35,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, SystemTime};
 use toml::Spanned;
 
 /// Default silence bound, s.
@@ -326,6 +326,45 @@ fn unix_ns() -> u64 {
         .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
+/// The receiver's time: arrival stamps and the silence bound are read from it.
+#[derive(Clone, Default)]
+pub enum TimeBase {
+    /// Unix time from the system clock (a receiver on its own).
+    #[default]
+    Wall,
+    /// The run's injected clock on the log's timeline: `start_unix_ns` + the clock's time. On
+    /// simulated time (`--fast`) arrivals and silences are then measured in the run's time,
+    /// as the tick and the log measure everything else.
+    Run {
+        /// The run's clock.
+        clock: stepper::clock::SharedClock,
+        /// Unix time of the clock's zero, ns (the log's start).
+        start_unix_ns: u64,
+    },
+}
+
+impl fmt::Debug for TimeBase {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            TimeBase::Wall => f.write_str("Wall"),
+            TimeBase::Run { start_unix_ns, .. } => write!(f, "Run({start_unix_ns})"),
+        }
+    }
+}
+
+impl TimeBase {
+    /// Now, Unix ns.
+    pub fn now_unix_ns(&self) -> u64 {
+        match self {
+            TimeBase::Wall => unix_ns(),
+            TimeBase::Run {
+                clock,
+                start_unix_ns,
+            } => start_unix_ns.saturating_add(u64::try_from(clock.now().as_nanos()).unwrap_or(0)),
+        }
+    }
+}
+
 enum Source {
     Udp(UdpSocket),
     Serial(Box<dyn serialport::SerialPort>),
@@ -353,6 +392,11 @@ impl Terminal {
     /// Opens the input and starts the receiver thread. The first event is an `Unknown` record
     /// at the start.
     pub fn start(config: &TerminalConfig) -> Result<Terminal, TerminalError> {
+        Terminal::start_on(config, TimeBase::Wall)
+    }
+
+    /// [`Terminal::start`] on the time base `time` (the run's clock in a daemon run).
+    pub fn start_on(config: &TerminalConfig, time: TimeBase) -> Result<Terminal, TerminalError> {
         // Wake up often enough to see a silence within a tenth of its bound.
         let poll = Duration::from_secs_f64((config.silence_s / 10.0).clamp(0.005, 0.1));
         let (source, local_addr) = match &config.input {
@@ -386,8 +430,11 @@ impl Terminal {
             silent: true,
             partial: Vec::new(),
             overlong: false,
+            time,
         };
-        rcv.send(TerminalEvent::Status(LinkStatus::unknown(unix_ns())));
+        rcv.send(TerminalEvent::Status(LinkStatus::unknown(
+            rcv.time.now_unix_ns(),
+        )));
         let stop_flag = stop.clone();
         let thread = std::thread::Builder::new()
             .name("terminal".into())
@@ -455,14 +502,15 @@ struct Receiving {
     tx: SyncSender<TerminalEvent>,
     counters: Arc<Counters>,
     silence: Duration,
-    /// The last valid line: when (monotonic) and when (Unix ns).
-    last_valid: Option<(Instant, u64)>,
+    /// When the last valid line arrived, Unix ns on `time`.
+    last_valid: Option<u64>,
     /// In a silence already recorded (or at the start).
     silent: bool,
     /// Bytes of a serial line not yet ended.
     partial: Vec<u8>,
     /// The current serial line is already too long (its rest is dropped).
     overlong: bool,
+    time: TimeBase,
 }
 
 impl Receiving {
@@ -478,7 +526,7 @@ impl Receiving {
             match &mut source {
                 Source::Udp(s) => match s.recv(&mut buf) {
                     Ok(n) => {
-                        let at = unix_ns();
+                        let at = self.time.now_unix_ns();
                         for line in buf[..n].split(|b| *b == b'\n') {
                             self.line(line, at);
                         }
@@ -490,7 +538,7 @@ impl Receiving {
                 Source::Serial(p) => match p.read(&mut buf) {
                     Ok(0) => {}
                     Ok(n) => {
-                        let at = unix_ns();
+                        let at = self.time.now_unix_ns();
                         self.serial_bytes(&buf[..n], at);
                     }
                     Err(e) if is_timeout(&e) => {}
@@ -533,7 +581,7 @@ impl Receiving {
         match parse_status(line, at) {
             Ok(s) => {
                 bump(&self.counters.statuses);
-                self.last_valid = Some((Instant::now(), at));
+                self.last_valid = Some(at);
                 self.silent = false;
                 self.send(TerminalEvent::Status(s));
             }
@@ -553,12 +601,13 @@ impl Receiving {
         if self.silent {
             return;
         }
-        if let Some((when, unix)) = self.last_valid
-            && when.elapsed() > self.silence
+        let bound = u64::try_from(self.silence.as_nanos()).unwrap_or(u64::MAX);
+        if let Some(last) = self.last_valid
+            && self.time.now_unix_ns().saturating_sub(last) > bound
         {
             self.silent = true;
             bump(&self.counters.silences);
-            let at = unix.saturating_add(u64::try_from(self.silence.as_nanos()).unwrap_or(0));
+            let at = last.saturating_add(bound);
             self.send(TerminalEvent::Status(LinkStatus::unknown(at)));
         }
     }
@@ -775,6 +824,15 @@ pub mod sim {
         pub up: u64,
     }
 
+    /// Progress of a running simulated terminal, for a run that waits for it on simulated time.
+    #[derive(Debug, Default)]
+    pub struct SimProgress {
+        /// Datagrams received on the feed address.
+        pub datagrams: std::sync::atomic::AtomicU64,
+        /// Status lines sent (or dropped because they could not be sent).
+        pub statuses: std::sync::atomic::AtomicU64,
+    }
+
     /// Serves a simulated terminal: reads the feed on `feed` (already bound), sends a status
     /// line per PASHR to `status_to`, until `stop` is set or `duration` (wall time) has passed.
     pub fn serve(
@@ -783,6 +841,25 @@ pub mod sim {
         config: SimTerminalConfig,
         stop: &AtomicBool,
         duration: Option<Duration>,
+    ) -> io::Result<SimStats> {
+        serve_with(
+            feed,
+            status_to,
+            config,
+            stop,
+            duration,
+            &SimProgress::default(),
+        )
+    }
+
+    /// [`serve`], counting its progress into `progress` as it goes.
+    pub fn serve_with(
+        feed: &UdpSocket,
+        status_to: SocketAddr,
+        config: SimTerminalConfig,
+        stop: &AtomicBool,
+        duration: Option<Duration>,
+        progress: &SimProgress,
     ) -> io::Result<SimStats> {
         let out = UdpSocket::bind(if status_to.is_ipv4() {
             SocketAddr::from(([0, 0, 0, 0], 0))
@@ -810,6 +887,7 @@ pub mod sim {
                 Err(e) => return Err(e),
             };
             stats.datagrams += 1;
+            let mut sent = 0;
             for line in buf[..n].split(|b| *b == b'\n') {
                 if line.iter().all(u8::is_ascii_whitespace) {
                     continue;
@@ -823,12 +901,16 @@ pub mod sim {
                                 stats.statuses += 1;
                                 stats.up += u64::from(s.link == LinkState::Up);
                             }
+                            sent += 1;
                         }
                     }
                     Ok(Sentence::Hdt(_)) => stats.hdt += 1,
                     Err(_) => stats.bad += 1,
                 }
             }
+            // Statuses first: a waiter that sees the datagram counted sees its statuses too.
+            progress.statuses.fetch_add(sent, Ordering::SeqCst);
+            progress.datagrams.fetch_add(1, Ordering::SeqCst);
         }
         Ok(stats)
     }
