@@ -29,8 +29,19 @@ struct Cli {
 #[derive(clap::Args, Debug)]
 struct RunArgs {
     /// Sea-state profile (TOML) to reproduce on the platform.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "campaign")]
     profile: Option<PathBuf>,
+    /// Campaign (TOML, see configs/campaigns/): its segments in one run and one log, cross-faded
+    /// (docs/terminal.md).
+    #[arg(long)]
+    campaign: Option<PathBuf>,
+    /// With --campaign: start at this segment (its label, or its number from 1).
+    #[arg(long, requires = "campaign")]
+    resume_at: Option<String>,
+    /// With --simulate: run the simulated terminal on the ship-sensor feed and log its link
+    /// status (the [feed] and [terminal] addresses are replaced by loopback ports of its own).
+    #[arg(long)]
+    sim_terminal: bool,
     /// Platform config (TOML, see configs/platform.toml); default: the built-in paper platform.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -447,14 +458,19 @@ fn sim_terminal(
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         None => {
-            let Some(profile) = cli.run.profile else {
+            if cli.run.profile.is_none() && cli.run.campaign.is_none() {
                 use clap::CommandFactory;
                 Cli::command().print_help()?;
-                eprintln!("\nerror: give --profile PROFILE to run, or a command");
+                eprintln!(
+                    "\nerror: give --profile PROFILE or --campaign CAMPAIGN to run, or a command"
+                );
                 return Ok(ExitStatus::BadInput.into());
-            };
+            }
             let opts = daemon::runner::RunOptions {
-                profile,
+                profile: cli.run.profile.unwrap_or_default(),
+                campaign: cli.run.campaign,
+                resume_at: cli.run.resume_at,
+                sim_terminal: cli.run.sim_terminal,
                 config: cli.run.config,
                 simulate: cli.run.simulate,
                 fast: cli.run.fast,

@@ -41,6 +41,8 @@ pub struct SegmentInfo {
     pub duration_s: f64,
     /// What SIGHUP re-reads for it.
     pub source: ReloadSource,
+    /// Its start and its end have been logged.
+    logged: (bool, bool),
 }
 
 impl SegmentInfo {
@@ -197,6 +199,7 @@ impl Program {
             start_s: 0.0,
             duration_s: f64::INFINITY,
             source: ReloadSource::File(path),
+            logged: (false, false),
         };
         Program {
             name: plan.profile.name.clone(),
@@ -255,6 +258,7 @@ impl Program {
                 start_s,
                 duration_s: s.duration_s,
                 source,
+                logged: (false, false),
             });
             pending.push(Some(Track::new(plan, start_s, dt_s)));
             start_s += s.duration_s;
@@ -327,6 +331,19 @@ impl Program {
         self.waiting_reload = Some(plan);
     }
 
+    /// Marks segment `index`'s start (`start`) or end as logged: true the first time, and
+    /// for an end only once the start was (a run stopped before its motion has no segment).
+    pub fn mark(&mut self, index: usize, start: bool) -> bool {
+        let Some(seg) = self.segments.get_mut(index) else {
+            return false;
+        };
+        let (started, ended) = &mut seg.logged;
+        if start {
+            return !std::mem::replace(started, true);
+        }
+        *started && !std::mem::replace(ended, true)
+    }
+
     /// Whether a reload waits for a cross-fade to end.
     pub fn reload_waiting(&self) -> bool {
         self.waiting_reload.is_some()
@@ -368,7 +385,7 @@ impl Program {
         {
             let start = self.segments[self.index].start_s;
             let from = std::mem::replace(&mut self.current, Track::new(plan, start, self.dt_s));
-            self.fade = (self.reload_fade_s > 0.0).then(|| Fade {
+            self.fade = (self.reload_fade_s > 0.0).then_some(Fade {
                 from,
                 start_s: t,
                 length_s: self.reload_fade_s,

@@ -33,10 +33,12 @@ use crate::input::InputError;
 use crate::lifecycle::{Change, Lifecycle, Phase};
 use crate::links::{LinkFault, Links};
 use crate::log::{Level, LogSender, Logger, RunInfo};
-use crate::motion::{AxisPlanners, Motion};
+use crate::motion::AxisPlanners;
 use crate::notify::Notifier;
 use crate::outcome::{Ending, ExitStatus};
 use crate::profile::Profile;
+use crate::program::{Program, ProgramChange};
+use crate::rig::Rig;
 use crate::run_plan::RunPlan;
 use crate::setup::Setup;
 use crate::sim::Simulation;
@@ -106,6 +108,13 @@ pub struct RunOptions {
     pub log_dir: Option<PathBuf>,
     /// Faults to inject into the virtual controllers (with `simulate` only).
     pub inject: Vec<Injection>,
+    /// A campaign file to run instead of `profile` (`--campaign`).
+    pub campaign: Option<PathBuf>,
+    /// The campaign's segment (label or number from 1) to start at (`--resume-at`).
+    pub resume_at: Option<String>,
+    /// Run the simulated terminal against the feed and the receiver (`--sim-terminal`, with
+    /// `simulate` only).
+    pub sim_terminal: bool,
 }
 
 /// A malformed `--inject-fault` value.
@@ -234,6 +243,8 @@ struct RunIo {
     last_dropped_reported: u64,
     log_fault: Option<String>,
     hook: Option<TickHook>,
+    /// A SIGHUP's re-read and re-plan, running off the tick.
+    reload: Option<std::sync::mpsc::Receiver<Result<RunPlan, String>>>,
 }
 
 impl RunIo {
@@ -250,11 +261,12 @@ struct GoalWait {
 
 /// A run in progress, generic over its clock and its controller drivers.
 pub struct Runner<C: Clock, D: Driver> {
-    plan: RunPlan,
     setup: Setup,
     clock: C,
     life: Lifecycle,
-    motion: Motion,
+    program: Program,
+    /// The terminal under test: feed, status receiver, simulated terminal.
+    rig: Option<Rig>,
     planners: AxisPlanners,
     links: Links<D>,
     tel: Telemetry,
@@ -305,10 +317,11 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             rec.command_position = rec.feedback_position;
         }
         let origin = clock.now();
+        let path = plan.profile.path.clone();
         Ok(Runner {
-            motion: Motion::new(&plan, setup.period),
+            program: Program::single(plan, path, setup.period, setup.ramp_s),
+            rig: None,
             life: Lifecycle::new(setup.ramp_s, duration_s),
-            plan,
             clock,
             planners,
             links,
@@ -323,12 +336,28 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                 last_dropped_reported: 0,
                 log_fault: None,
                 hook: None,
+                reload: None,
             },
             origin,
             setup,
             next_tick: 0,
             goal_wait: GoalWait::default(),
         })
+    }
+
+    /// Plays `program` (a campaign) instead of the profile given to [`Runner::connect`]: the
+    /// run's duration becomes the campaign's, its last segment ramping out over `ramp_s` after
+    /// its end. Call before the first step.
+    pub fn set_program(&mut self, program: Program) {
+        if let Some(d) = program.duration_s() {
+            self.life = Lifecycle::new(self.setup.ramp_s, Some((d - self.setup.ramp_s).max(0.0)));
+        }
+        self.program = program;
+    }
+
+    /// Feeds and listens to the terminal under test ([`crate::rig`]) from every tick.
+    pub fn set_rig(&mut self, rig: Rig) {
+        self.rig = Some(rig);
     }
 
     /// Sets a function called at the start of every tick with its deadline.
@@ -353,10 +382,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
 
     /// Runs the loop to its end (parked, stopped at once, or faulted) and stops the axes.
     pub fn run(mut self) -> Summary {
-        let start_status = format!(
-            "moving to the start pose, profile {}",
-            self.plan.profile.name
-        );
+        let start_status = format!("moving to the start pose, profile {}", self.program.name());
         self.io.notifier.status(&start_status);
         let result = loop {
             match self.step() {
@@ -463,13 +489,86 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         let hups = self.io.flags.hangups.load(Ordering::SeqCst);
         if hups != self.io.hup_seen {
             self.io.hup_seen = hups;
+            self.start_reload(deadline);
+        }
+        self.take_reload(deadline);
+        Ok(())
+    }
+
+    /// SIGHUP: re-reads and re-plans the current segment's profile on a thread of its own
+    /// (planning takes longer than a tick). One at a time: a SIGHUP during a re-read is taken
+    /// by it.
+    fn start_reload(&mut self, deadline: Duration) {
+        if self.io.reload.is_some() {
             self.io.event(
                 deadline,
                 Level::Info,
-                "SIGHUP received and ignored: profile reload is not supported".into(),
+                "SIGHUP received: a re-read is already under way".into(),
             );
+            return;
         }
-        Ok(())
+        let source = self.program.segments()[self.program.index()].source.clone();
+        let platform = self.program.plan().platform.clone();
+        let (tx, rx) = std::sync::mpsc::sync_channel(1);
+        let spawned = std::thread::Builder::new()
+            .name("platformd-reload".into())
+            .spawn(move || {
+                let plan = source
+                    .load()
+                    .and_then(|p| RunPlan::new(p, platform))
+                    .map_err(|e| e.to_string());
+                let _ = tx.send(plan);
+            });
+        match spawned {
+            Ok(_) => {
+                self.io.reload = Some(rx);
+                self.io.event(
+                    deadline,
+                    Level::Info,
+                    format!(
+                        "SIGHUP received: re-reading {}",
+                        self.program.segments()[self.program.index()]
+                            .source
+                            .path()
+                            .display()
+                    ),
+                );
+            }
+            Err(e) => self.io.event(
+                deadline,
+                Level::Warning,
+                format!("SIGHUP received: cannot start the re-read: {e}"),
+            ),
+        }
+    }
+
+    /// A finished re-read: a valid plan cross-fades in; a bad file is reported and ignored.
+    fn take_reload(&mut self, deadline: Duration) {
+        let Some(rx) = &self.io.reload else { return };
+        let result = match rx.try_recv() {
+            Ok(r) => r,
+            Err(std::sync::mpsc::TryRecvError::Empty) => return,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                Err("the re-read stopped without an answer".into())
+            }
+        };
+        self.io.reload = None;
+        match result {
+            Ok(plan) => {
+                let name = plan.profile.name.clone();
+                self.program.replace_current(plan);
+                self.io.event(
+                    deadline,
+                    Level::Info,
+                    format!("reload: profile {name} planned; cross-fading to it"),
+                );
+            }
+            Err(e) => self.io.event(
+                deadline,
+                Level::Warning,
+                format!("reload refused, the run goes on unchanged: {e}"),
+            ),
+        }
     }
 
     /// One tick; Ok(false) when the run has ended (parked).
@@ -499,6 +598,10 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             .links
             .exchange(&self.planners.moves(&feedback, self.setup.period))?;
         self.take_replies(&replies, deadline)?;
+        if let Some(rig) = &mut self.rig {
+            let bearing = self.program.plan().profile.mount.link_bearing_rad;
+            rig.tick(deadline, &self.tel.record, bearing, &self.io.log);
+        }
         let axes = &self.setup.axes;
         if let Some(ep) = self.tel.axes(
             &targets,
@@ -519,26 +622,103 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         deadline: Duration,
         jumped: bool,
     ) -> Result<PerAxis<crate::motion::Target>, Abort> {
-        let sample = self
-            .motion
-            .sample(&self.plan.kinematics, n, jumped)
+        // The evaluators re-anchor by themselves after a jump.
+        let _ = jumped;
+        let (sample, step) = self
+            .program
+            .sample(n)
             .map_err(|e| Abort::Fault(format!("kinematics: {e}")))?;
         let (ramp, change) = self.life.on_sea_time(sample.t_s);
         let targets = self.planners.follow(&sample.targets, ramp);
         self.tel.motion(&sample, ramp.r);
+        self.program_changed(step, deadline, sample.t_s);
         match change {
             Change::Entered(Phase::Run) => self
                 .io
                 .notifier
-                .status(&format!("running: profile {}", self.plan.profile.name)),
+                .status(&format!("running: profile {}", self.program.name())),
+            Change::Entered(Phase::RampOut) if self.program.is_campaign() => self.io.event(
+                deadline,
+                Level::Info,
+                format!("campaign time {:.3} s: ramping out", sample.t_s),
+            ),
             Change::Entered(Phase::RampOut) => self.io.event(
                 deadline,
                 Level::Info,
                 format!("duration {:.3} s reached: ramping out", sample.t_s),
             ),
+            Change::Entered(Phase::Park) => {
+                self.segment_event(self.program.index(), false, deadline, sample.t_s)
+            }
             _ => {}
         }
         Ok(targets)
+    }
+
+    /// Segment boundaries and reloads as events and `/campaign/segment` messages (rare: these
+    /// allocate).
+    fn program_changed(&mut self, change: ProgramChange, deadline: Duration, t_s: f64) {
+        match change {
+            ProgramChange::None => {}
+            ProgramChange::Next { ended, started } => {
+                self.segment_event(ended, false, deadline, t_s);
+                self.segment_event(started, true, deadline, t_s);
+            }
+            ProgramChange::Finished(i) => self.segment_event(i, false, deadline, t_s),
+            ProgramChange::Reloaded => self.io.event(
+                deadline,
+                Level::Info,
+                format!(
+                    "reload: cross-fading into profile {} at sea time {t_s:.3} s",
+                    self.program.plan().profile.name
+                ),
+            ),
+        }
+    }
+
+    /// A segment's start or end (once each): an event and, in a campaign, a message.
+    fn segment_event(&mut self, index: usize, start: bool, deadline: Duration, t_s: f64) {
+        if !self.program.is_campaign() {
+            return;
+        }
+        if !self.program.mark(index, start) {
+            return;
+        }
+        let seg = &self.program.segments()[index];
+        let profile = if index == self.program.index() {
+            self.program.plan().profile.name.clone()
+        } else {
+            seg.label.clone()
+        };
+        let what = if start { "starts" } else { "ends" };
+        self.io.event(
+            deadline,
+            Level::Info,
+            format!(
+                "campaign {}: segment {} {:?} {what} at sea time {t_s:.3} s ({} s, profile {profile})",
+                self.program.name(),
+                seg.number,
+                seg.label,
+                seg.duration_s
+            ),
+        );
+        self.io.log.segment(
+            deadline.as_nanos() as u64,
+            crate::logformat::CampaignSegmentMsg {
+                campaign: self.program.name().to_owned(),
+                number: seg.number,
+                label: seg.label.clone(),
+                event: if start {
+                    crate::logformat::SEGMENT_START
+                } else {
+                    crate::logformat::SEGMENT_END
+                }
+                .to_owned(),
+                sea_t_s: t_s,
+                duration_s: seg.duration_s,
+                profile,
+            },
+        );
     }
 
     /// Move-to-start and park: every axis toward neutral from its current state; the goal is
@@ -572,10 +752,11 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             match self.life.on_goal_reached() {
                 Change::End(_) => return Ok(None),
                 Change::Entered(Phase::RampIn) => {
-                    self.motion.start_at(n + 1);
+                    self.program.start_at(n + 1);
                     self.io
                         .notifier
-                        .ready(&format!("in motion: profile {}", self.plan.profile.name));
+                        .ready(&format!("in motion: profile {}", self.program.name()));
+                    self.segment_event(0, true, deadline, 0.0);
                     self.io.event(
                         deadline,
                         Level::Info,
@@ -643,6 +824,21 @@ impl<C: Clock, D: Driver> Runner<C, D> {
     /// Stops the axes as the result says, logs the ending and the summary.
     fn finish(mut self, result: Result<(), Abort>) -> Summary {
         let deadline = self.clock.now();
+        // A run stopped before its campaign's end still ends its segment.
+        self.segment_event(self.program.index(), false, deadline, self.tel.sea_t_s);
+        let mut rig = self.rig.take().map(Rig::stop).unwrap_or_default();
+        if self.program.is_campaign() {
+            rig.insert(
+                0,
+                format!(
+                    "campaign {}: segment {} of {} reached ({:?})",
+                    self.program.name(),
+                    self.program.segments()[self.program.index()].number,
+                    self.program.segments().last().map_or(0, |s| s.number),
+                    self.program.segments()[self.program.index()].label
+                ),
+            );
+        }
         let ending = match result {
             Ok(()) => {
                 self.io.notifier.stopping("parked at neutral, stopping");
@@ -699,6 +895,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             log_dropped: self.io.log.dropped(),
             retransmits: self.links.retransmits(),
             log_path: None,
+            rig,
             ending,
         };
         // The summary's first line says how the run ended; a fault makes it an error event.
@@ -809,7 +1006,152 @@ pub fn check_options(opts: &RunOptions) -> Result<(), crate::input::CommandLineE
     {
         return Err(E::new(format!("--duration-s must be >= 0 (got {d})")));
     }
+    if opts.sim_terminal && !opts.simulate {
+        return Err(E::new(
+            "--sim-terminal needs --simulate: the simulated terminal tests a simulated run",
+        ));
+    }
+    if opts.resume_at.is_some() && opts.campaign.is_none() {
+        return Err(E::new("--resume-at needs --campaign"));
+    }
+    if opts.campaign.is_some() && opts.duration_s.is_some() {
+        return Err(E::new(
+            "--duration-s and --campaign exclude each other: a campaign's segments give its length",
+        ));
+    }
     Ok(())
+}
+
+/// What a run plays, loaded and planned before anything moves: the first plan and, for a
+/// campaign, the whole program (every segment planned and checked; exit 2 naming the segment
+/// that does not fit).
+fn load_program(
+    opts: &RunOptions,
+    config: &Config,
+    setup: &Setup,
+) -> anyhow::Result<(RunPlan, Option<Program>)> {
+    let Some(path) = &opts.campaign else {
+        let profile = Profile::load(&opts.profile)?;
+        return Ok((RunPlan::new(profile, config.platform.clone())?, None));
+    };
+    let campaign = crate::campaign::Campaign::load(path)?;
+    let plans = campaign.plan(&config.platform)?;
+    let from = match &opts.resume_at {
+        None => 0,
+        Some(key) => campaign.segment_index(key).ok_or_else(|| {
+            let labels: Vec<&str> = campaign.segments.iter().map(|s| s.label.as_str()).collect();
+            crate::input::CommandLineError::new(format!(
+                "--resume-at {key}: no such segment in {}: give a label ({}) or a number 1..={}",
+                path.display(),
+                labels.join(", "),
+                labels.len()
+            ))
+        })?,
+    };
+    let first = plans[from].clone();
+    Ok((
+        first,
+        Some(Program::campaign(&campaign, plans, from, setup.period)),
+    ))
+}
+
+/// The virtual controllers of `--simulate` (None: the configured ones), and the ports to open.
+fn start_simulation(
+    opts: &RunOptions,
+    setup: &Setup,
+    clock: &SharedClock,
+) -> anyhow::Result<(Option<Simulation>, PerController<String>)> {
+    let sim = if opts.simulate {
+        // Real time: the lines keep their baud rate's timing. Simulated time: no pacing (the
+        // controllers share the loop's clock, and one line's wait would move the other's time);
+        // setup's check that every exchange fits its share of the tick stands for it.
+        let lines = if opts.fast {
+            PerController([None, None])
+        } else {
+            Simulation::paced(setup)
+        };
+        Some(Simulation::start(
+            &setup.axes,
+            lines,
+            opts.fast.then(|| clock.clone()),
+        )?)
+    } else {
+        None
+    };
+    let paths = match &sim {
+        Some(s) => s.paths.clone(),
+        None => PerController::from_fn(|c| setup.links[c].port.clone()),
+    };
+    if sim.is_none() {
+        for (c, p) in paths.iter() {
+            if !std::path::Path::new(p).exists() {
+                return Err(InputError::file(setup.config_path(), format!("controllers.{}.port: {p} does not exist (is the controller plugged in? or run with --simulate)", c.key())).into());
+            }
+        }
+    }
+    Ok((sim, paths))
+}
+
+/// The feed, receiver and simulated terminal the config and `--sim-terminal` ask for. A port
+/// or address that cannot be opened is the config's fault (exit 2).
+fn start_rig(
+    opts: &RunOptions,
+    config: &Config,
+    setup: &Setup,
+    clock: &SharedClock,
+    start_unix_ns: u64,
+) -> anyhow::Result<Option<Rig>> {
+    let neutral = |a: AxisId| setup.axes[a].config().neutral_m_or_rad;
+    let rig_opts = crate::rig::RigOptions {
+        feed: config.feed.clone(),
+        terminal: config.terminal.clone(),
+        sim_terminal: opts
+            .sim_terminal
+            .then(crate::terminal::sim::SimTerminalConfig::default),
+    };
+    Rig::start(
+        &rig_opts,
+        clock,
+        start_unix_ns,
+        crate::feed::PlatformPose {
+            lift_m: neutral(AxisId::Lift),
+            swing_rad: neutral(AxisId::Swing),
+            rotary_rad: neutral(AxisId::Rotary),
+        },
+    )
+    .map_err(|e| InputError::file(setup.config_path(), e.to_string()).into())
+}
+
+/// The plan's and setup's notes as the log's first events.
+fn log_plan_events(sender: &LogSender, plan: &RunPlan, program: Option<&Program>, setup: &Setup) {
+    match program {
+        Some(p) => {
+            let first = p.segments().first().map_or(1, |s| s.number);
+            sender.event(
+                0,
+                Level::Info,
+                format!(
+                    "campaign {}: {} segment(s) from segment {first}, {:.1} s, every one planned and checked",
+                    p.name(),
+                    p.segments().len(),
+                    p.duration_s().unwrap_or(0.0)
+                ),
+            );
+        }
+        None => {
+            sender.event(
+                0,
+                Level::Info,
+                format!("plan: {}", plan.kinematics.report()),
+            );
+        }
+    }
+    for note in &setup.notes {
+        sender.event(0, Level::Info, format!("setup: {note}"));
+    }
+    for w in plan.warnings() {
+        sender.event(0, Level::Warning, format!("plan: {w}"));
+    }
 }
 
 /// The log's identity records.
@@ -832,65 +1174,41 @@ fn run_info(plan: &RunPlan, config: &Config, opts: &RunOptions) -> RunInfo {
     }
 }
 
-/// Loads, sets up, plans, connects and runs; the whole of `platformd --profile P`.
+/// Loads, sets up, plans, connects and runs; the whole of `platformd --profile P` (or
+/// `--campaign C`).
 pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> {
     check_options(opts)?;
-    let profile = Profile::load(&opts.profile)?;
     let config = match &opts.config {
         Some(p) => Config::load(p)?,
         None => Config::builtin(),
     };
     let setup = Setup::new(&config)?;
-    let plan = RunPlan::new(profile, config.platform.clone())?;
+    let (plan, program) = load_program(opts, &config, &setup)?;
     let clock: SharedClock = if opts.fast {
         Arc::new(ManualClock::new())
     } else {
         Arc::new(SystemClock::start())
     };
-    let sim = if opts.simulate {
-        // Real time: the lines keep their baud rate's timing. Simulated time: no pacing (the
-        // controllers share the loop's clock, and one line's wait would move the other's time);
-        // setup's check that every exchange fits its share of the tick stands for it.
-        let lines = if opts.fast {
-            PerController([None, None])
-        } else {
-            Simulation::paced(&setup)
-        };
-        Some(Simulation::start(
-            &setup.axes,
-            lines,
-            opts.fast.then(|| clock.clone()),
-        )?)
-    } else {
-        None
-    };
-    let paths = match &sim {
-        Some(s) => s.paths.clone(),
-        None => PerController::from_fn(|c| setup.links[c].port.clone()),
-    };
-    if sim.is_none() {
-        for (c, p) in paths.iter() {
-            if !std::path::Path::new(p).exists() {
-                return Err(InputError::file(setup.config_path(), format!("controllers.{}.port: {p} does not exist (is the controller plugged in? or run with --simulate)", c.key())).into());
-            }
-        }
-    }
+    let (sim, paths) = start_simulation(opts, &setup, &clock)?;
     let log_dir = opts
         .log_dir
         .clone()
         .or_else(|| config.log_dir.clone())
         .or_else(|| std::env::var_os("STATE_DIRECTORY").map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("logs"));
-    // Under --fast there is no deadline to protect: the tick waits for the logger, so the log
-    // is complete however slow the disk.
+    let mut info = run_info(&plan, &config, opts);
+    if let Some(p) = &program {
+        // A campaign's log is named after the campaign; its profile records are the first
+        // segment's.
+        info.profile_name = p.name().to_owned();
+    }
+    let start_unix_ns = info.start_unix_ns;
+    let rig = start_rig(opts, &config, &setup, &clock, start_unix_ns)?;
     // Logs a killed run left behind become complete, indexed files before this run starts.
     let leftovers = crate::log::recover_leftovers(&log_dir);
-    let logger = Logger::start(
-        &log_dir,
-        run_info(&plan, &config, opts),
-        config.queue_ticks,
-        opts.fast,
-    )?;
+    // Under --fast there is no deadline to protect: the tick waits for the logger, so the log
+    // is complete however slow the disk.
+    let logger = Logger::start(&log_dir, info, config.queue_ticks, opts.fast)?;
     let sender = logger.sender().clone();
     for (path, r) in &leftovers {
         match r {
@@ -902,31 +1220,16 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
             ),
         };
     }
-    sender.event(
-        0,
-        Level::Info,
-        format!("plan: {}", plan.kinematics.report()),
-    );
-    for note in &setup.notes {
-        sender.event(0, Level::Info, format!("setup: {note}"));
-    }
-    for w in plan.warnings() {
-        sender.event(0, Level::Warning, format!("plan: {w}"));
-    }
+    log_plan_events(&sender, &plan, program.as_ref(), &setup);
     let hook = sim
         .as_ref()
         .and_then(|s| injection_hook(s, &opts.inject, &sender));
-    let connected = open_drivers(
-        &setup,
-        &paths,
-        if opts.simulate {
-            Peers::Virtual { fast: opts.fast }
-        } else {
-            Peers::Configured
-        },
-        &clock,
-    )
-    .and_then(|drivers| {
+    let peers = if opts.simulate {
+        Peers::Virtual { fast: opts.fast }
+    } else {
+        Peers::Configured
+    };
+    let connected = open_drivers(&setup, &paths, peers, &clock).and_then(|drivers| {
         Runner::connect(
             plan,
             setup,
@@ -951,13 +1254,21 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
             if let Some(h) = hook {
                 runner.set_hook(h);
             }
+            if let Some(p) = program {
+                runner.set_program(p);
+            }
+            if let Some(r) = rig {
+                runner.set_rig(r);
+            }
             // [realtime] on this thread, the one that runs the ticks (daemon::realtime).
             crate::realtime::apply(&config.realtime).log(&sender);
             runner.run()
         }
         Err(e) => {
             sender.event(0, Level::Error, e.to_string());
-            not_started(e)
+            let mut s = not_started(e);
+            s.rig = rig.map(Rig::stop).unwrap_or_default();
+            s
         }
     };
     drop(sender);
@@ -989,6 +1300,7 @@ fn not_started(e: ConnectError) -> Summary {
         log_dropped: 0,
         retransmits: 0,
         log_path: None,
+        rig: Vec::new(),
         ending: Ending::ControllerFault {
             fault: e.to_string(),
             estop: "not needed: nothing moved".into(),

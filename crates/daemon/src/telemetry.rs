@@ -44,6 +44,8 @@ pub struct Summary {
     pub retransmits: u64,
     /// The log file.
     pub log_path: Option<PathBuf>,
+    /// The campaign, feed, terminal and simulated terminal, a line each (empty without them).
+    pub rig: Vec<String>,
     /// How the run ended.
     pub ending: Ending,
 }
@@ -83,6 +85,9 @@ impl Summary {
                 a.limiting_ticks,
                 a.limiting_events
             );
+        }
+        for line in &self.rig {
+            let _ = writeln!(s, "{line}");
         }
         if let Some(p) = &self.log_path {
             let _ = writeln!(s, "log {}", p.display());

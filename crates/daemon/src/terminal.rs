@@ -1031,6 +1031,7 @@ mod tests {
             silent: true,
             partial: Vec::new(),
             overlong: false,
+            time: TimeBase::Wall,
         };
         r.serial_bytes(b"{\"link\":", 1);
         r.serial_bytes(b"\"up\"}\r\n{\"link\":\"down\"}\n", 2);
@@ -1053,6 +1054,47 @@ mod tests {
                 "not a JSON object"
             ]
         );
+    }
+
+    // On the run's clock (simulated time), arrivals are the clock's time on the log's timeline
+    // and a silence is measured on it: unknown at the last arrival plus the bound, once the
+    // clock passes it, whatever the wall clock did.
+    #[test]
+    fn silence_on_the_run_clock() {
+        let clock = stepper::clock::ManualClock::new();
+        let (tx, rx) = mpsc::sync_channel(64);
+        let mut r = Receiving {
+            tx,
+            counters: Arc::default(),
+            silence: Duration::from_secs(1),
+            last_valid: None,
+            silent: true,
+            partial: Vec::new(),
+            overlong: false,
+            time: TimeBase::Run {
+                clock: Arc::new(clock.clone()),
+                start_unix_ns: 1_000,
+            },
+        };
+        clock.advance(Duration::from_millis(500));
+        let at = r.time.now_unix_ns();
+        assert_eq!(at, 500_001_000);
+        r.line(b"{\"link\":\"up\"}", at);
+        clock.advance(Duration::from_millis(900));
+        r.check_silence();
+        assert!(rx.try_recv().is_ok(), "the status");
+        assert!(rx.try_recv().is_err(), "no silence within the bound");
+        clock.advance(Duration::from_millis(200));
+        r.check_silence();
+        match rx.try_recv() {
+            Ok(TerminalEvent::Status(s)) => {
+                assert_eq!(
+                    (s.state, s.arrival_unix_ns),
+                    (LinkState::Unknown, 1_500_001_000)
+                );
+            }
+            other => panic!("expected unknown, got {other:?}"),
+        }
     }
 
     // The pointing model: a still platform keeps the link up; a swing of amplitude A at
