@@ -41,6 +41,8 @@ pub struct SegmentInfo {
     pub duration_s: f64,
     /// What SIGHUP re-reads for it.
     pub source: ReloadSource,
+    /// The name of the profile it plays (the latest, after a reload).
+    pub profile: String,
     /// Its start and its end have been logged.
     logged: (bool, bool),
 }
@@ -199,6 +201,7 @@ impl Program {
             start_s: 0.0,
             duration_s: f64::INFINITY,
             source: ReloadSource::File(path),
+            profile: plan.profile.name.clone(),
             logged: (false, false),
         };
         Program {
@@ -258,6 +261,7 @@ impl Program {
                 start_s,
                 duration_s: s.duration_s,
                 source,
+                profile: s.profile.name.clone(),
                 logged: (false, false),
             });
             pending.push(Some(Track::new(plan, start_s, dt_s)));
@@ -384,6 +388,7 @@ impl Program {
             && let Some(plan) = self.waiting_reload.take()
         {
             let start = self.segments[self.index].start_s;
+            self.segments[self.index].profile = plan.profile.name.clone();
             let from = std::mem::replace(&mut self.current, Track::new(plan, start, self.dt_s));
             self.fade = (self.reload_fade_s > 0.0).then_some(Fade {
                 from,

@@ -685,11 +685,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             return;
         }
         let seg = &self.program.segments()[index];
-        let profile = if index == self.program.index() {
-            self.program.plan().profile.name.clone()
-        } else {
-            seg.label.clone()
-        };
+        let profile = seg.profile.clone();
         let what = if start { "starts" } else { "ends" };
         self.io.event(
             deadline,

@@ -19,6 +19,7 @@ pub mod amplitude;
 pub mod availability;
 pub mod error;
 pub mod figures;
+pub mod link_report;
 pub mod plot;
 pub mod report;
 pub mod sweep;

@@ -105,6 +105,10 @@ pub struct RunLog {
     pub messages: u64,
     /// Messages on a known topic that did not decode as its message struct.
     pub undecoded: u64,
+    /// `/terminal/link` records with their log time, ns (Unix), in log order.
+    pub links: Vec<(u64, daemon::logformat::TerminalLinkMsg)>,
+    /// `/campaign/segment` messages with their log time, ns (Unix), in log order.
+    pub segments: Vec<(u64, daemon::logformat::CampaignSegmentMsg)>,
 }
 
 impl RunLog {
@@ -208,10 +212,9 @@ pub fn read_log(bytes: &[u8]) -> std::result::Result<RunLog, mcap::McapError> {
                         level: e.level,
                         message: e.message,
                     }),
-                    Message::TerminalMotion(_)
-                    | Message::Tf(_)
-                    | Message::TerminalLink(_)
-                    | Message::CampaignSegment(_) => {}
+                    Message::TerminalLink(m) => log.links.push((t, m)),
+                    Message::CampaignSegment(m) => log.segments.push((t, m)),
+                    Message::TerminalMotion(_) | Message::Tf(_) => {}
                 }
             }
             _ => {}
@@ -874,6 +877,9 @@ pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
     }
     if log.events.len() > 40 {
         let _ = writeln!(md, "- ... {} more", log.events.len() - 40);
+    }
+    if let Some(section) = crate::link_report::write(log, out)? {
+        md.push_str(&section);
     }
     let _ = writeln!(md, "\n## Files\n");
     for (f, what) in [
