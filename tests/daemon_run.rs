@@ -246,7 +246,7 @@ fn short_ramp_config(dir: &Path, ramp_s: f64) -> PathBuf {
     p
 }
 
-// SIGHUP is logged and ignored; SIGTERM mid-run ramps out, parks, exits 0 with a complete log.
+// SIGHUP re-reads the profile (tests/rig.rs checks the cross-fade); SIGTERM mid-run ramps out, parks, exits 0 with a complete log.
 #[test]
 fn sigterm_ramps_out_parks_and_exits_zero() {
     let dir = temp_dir("daemon_sigterm");
@@ -268,7 +268,7 @@ fn sigterm_ramps_out_parks_and_exits_zero() {
     let log = read_log(&only_log(&dir), false);
     let ev = events(&log);
     assert!(
-        ev.iter().any(|e| e.contains("SIGHUP received and ignored")),
+        ev.iter().any(|e| e.contains("SIGHUP received: re-reading")),
         "{ev:?}"
     );
     assert!(ev.iter().any(|e| e.contains("stop requested")), "{ev:?}");

@@ -12,6 +12,7 @@ mod no_panic;
 mod offline;
 mod papercuts;
 mod realtime;
+mod rig;
 mod safety;
 mod stepper_loopback;
 mod synth;

@@ -1,6 +1,6 @@
 # Print an optspec for argparse to handle cmd's options that are independent of any subcommand.
 function __fish_platformd_global_optspecs
-    string join \n profile= config= simulate fast duration-s= log-dir= inject-fault= h/help V/version
+    string join \n profile= campaign= resume-at= sim-terminal config= simulate fast duration-s= log-dir= inject-fault= h/help V/version
 end
 
 function __fish_platformd_needs_command
@@ -25,10 +25,13 @@ function __fish_platformd_using_subcommand
 end
 
 complete -c platformd -n "__fish_platformd_needs_command" -l profile -d 'Sea-state profile (TOML) to reproduce on the platform' -r -F
+complete -c platformd -n "__fish_platformd_needs_command" -l campaign -d 'Campaign (TOML, see configs/campaigns/): its segments in one run and one log, cross-faded (docs/terminal.md)' -r -F
+complete -c platformd -n "__fish_platformd_needs_command" -l resume-at -d 'With --campaign: start at this segment (its label, or its number from 1)' -r
 complete -c platformd -n "__fish_platformd_needs_command" -l config -d 'Platform config (TOML, see configs/platform.toml); default: the built-in paper platform' -r -F
 complete -c platformd -n "__fish_platformd_needs_command" -l duration-s -d 'Sea time after which the motion ramps out and the platform parks, s (default: until stopped)' -r
 complete -c platformd -n "__fish_platformd_needs_command" -l log-dir -d 'Directory for the MCAP log (default: the config\'s, else $STATE_DIRECTORY, else ./logs)' -r -F
 complete -c platformd -n "__fish_platformd_needs_command" -l inject-fault -d 'With --simulate: inject a fault into a virtual controller, as CONTROLLER:KIND@SECONDS (a or b; stall, hang-up, drop, corrupt, delay; run time in s). Repeatable' -r
+complete -c platformd -n "__fish_platformd_needs_command" -l sim-terminal -d 'With --simulate: run the simulated terminal on the ship-sensor feed and log its link status (the [feed] and [terminal] addresses are replaced by loopback ports of its own)'
 complete -c platformd -n "__fish_platformd_needs_command" -l simulate -d 'Run against built-in virtual controllers on pseudo-terminals'
 complete -c platformd -n "__fish_platformd_needs_command" -l fast -d 'With --simulate: run ticks back to back on simulated time'
 complete -c platformd -n "__fish_platformd_needs_command" -s h -l help -d 'Print help'

@@ -346,6 +346,146 @@ mod tests {
         assert_eq!(onsets(&r, 1.0), vec![2.0, 5.0, 9.0]);
     }
 
+    // A synthetic log with known outages, through the report's own path (records and
+    // segments from the log's messages, the silence bound from the logged config): segment A
+    // (10-20 s) up 7 s, down 3 s in outages of 1 and 2 s; segment B (20-30 s) up 6 s, a 3 s
+    // silence after the last up (unknown 2 s past the 1 s bound), down 2 s to the end in one
+    // outage. The swing turns at 0.01 rad/s: the rate at every onset is 0.573 deg/s.
+    #[test]
+    fn synthetic_log_with_known_outages_gives_exact_numbers() {
+        use daemon::logformat::{CampaignSegmentMsg, METADATA_RUN, RunMetadata, TerminalLinkMsg};
+        let start: u64 = 1_000_000_000_000;
+        let ns = |t: f64| start + (t * 1e9).round() as u64;
+        let mut log = RunLog::default();
+        log.metadata.insert(
+            METADATA_RUN.into(),
+            RunMetadata {
+                version: "test".into(),
+                profile_name: "synthetic".into(),
+                seed: 1,
+                start_unix_ns: start,
+                tick_hz: 50.0,
+                mode: "simulate-fast".into(),
+            }
+            .to_map(),
+        );
+        log.metadata.insert(
+            METADATA_PLATFORM.into(),
+            [(
+                METADATA_TEXT_KEY.to_owned(),
+                "[terminal]\nudp = \"127.0.0.1:1\"\nsilence_s = 1.0\n".to_owned(),
+            )]
+            .into(),
+        );
+        for k in 0..=1500 {
+            let t = k as f64 * 0.02;
+            log.ticks.push(crate::report::TickRow {
+                log_ns: ns(t),
+                feedback: Some([0.0, 0.0, 0.01 * t, 0.0]),
+                ..Default::default()
+            });
+        }
+        let state_at = |t: f64| -> Option<LinkState> {
+            match t {
+                t if t < 10.0 => None,
+                t if t < 13.0 => Some(LinkState::Up),
+                t if t < 14.0 => Some(LinkState::Down),
+                t if t < 17.0 => Some(LinkState::Up),
+                t if t < 19.0 => Some(LinkState::Down),
+                t if t <= 25.0 => Some(LinkState::Up),
+                t if t < 28.0 => None,
+                _ => Some(LinkState::Down),
+            }
+        };
+        for k in 20..60 {
+            let t = k as f64 * 0.5;
+            if let Some(state) = state_at(t) {
+                log.links.push((
+                    ns(t),
+                    TerminalLinkMsg {
+                        state,
+                        arrival_unix_ns: ns(t),
+                        terminal_t_s: None,
+                        rssi_dbm: Some(if state == LinkState::Up { -30.0 } else { -80.0 }),
+                        ber: None,
+                        pointing_error_urad: None,
+                    },
+                ));
+            }
+        }
+        let seg = |label: &str, event: &str, t: f64| {
+            (
+                ns(t),
+                CampaignSegmentMsg {
+                    campaign: "c".into(),
+                    number: 1,
+                    label: label.into(),
+                    event: event.into(),
+                    sea_t_s: t,
+                    duration_s: 10.0,
+                    profile: "p".into(),
+                },
+            )
+        };
+        log.segments = vec![
+            seg("A", SEGMENT_START, 10.0),
+            seg("A", SEGMENT_END, 20.0),
+            seg("B", SEGMENT_START, 20.0),
+            seg("B", SEGMENT_END, 30.0),
+        ];
+        let rows = per_segment(&log).expect("judged");
+        assert_eq!(rows.len(), 2);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        let a = &rows[0].availability;
+        assert_eq!(a.label, "A");
+        assert!(
+            close(a.up_pct, 70.0) && close(a.down_pct, 30.0) && close(a.unknown_pct, 0.0),
+            "{a:?}"
+        );
+        assert_eq!(a.outages, 2);
+        let d = a.outage_durations_s.expect("outages");
+        assert!(
+            close(d.p50, 1.0) && close(d.p90, 2.0) && close(d.max, 2.0),
+            "{d:?}"
+        );
+        let b = &rows[1].availability;
+        assert!(
+            close(b.up_pct, 60.0) && close(b.unknown_pct, 20.0) && close(b.down_pct, 20.0),
+            "{b:?}"
+        );
+        assert!(close(b.up_pct_of_known.expect("known"), 75.0));
+        assert_eq!(b.outages, 1);
+        assert!(close(b.outage_durations_s.expect("one").max, 2.0));
+        let rssi = a.rssi_dbm.expect("rssi");
+        // A: 14 up records (10-12.5, 14-16.5, 19-20 excl.), 6 down (13-13.5, 17-18.5).
+        assert_eq!(rssi.count, 20);
+        assert!(
+            close(rssi.mean, (14.0 * -30.0 + 6.0 * -80.0) / 20.0),
+            "{rssi:?}"
+        );
+        let rate = 0.01f64.to_degrees();
+        let ra = rows[0].onset_rates.expect("A onsets");
+        assert_eq!(ra.count, 2);
+        assert!(close(ra.mean, rate) && close(ra.max, rate), "{ra:?}");
+        assert_eq!(rows[1].onset_rates.map(|r| r.count), Some(1));
+        // And the files and the table.
+        let out = std::env::temp_dir().join(format!("link_report_test_{}", std::process::id()));
+        std::fs::create_dir_all(&out).expect("dir");
+        let md = write(&log, &out).expect("writes").expect("has links");
+        assert!(
+            md.contains(
+                "| A | 10.0 | 70.00 | 30.00 | 0.00 | 70.00 | 2 | 1.000 | 2.000 | 2.000 | 2.000 |"
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains("| B | 10.0 | 60.00 | 20.00 | 20.00 | 75.00 | 1 |"),
+            "{md}"
+        );
+        assert!(out.join("link.png").exists());
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
     // The rate is the central difference of the two angles, combined.
     #[test]
     fn rate_at_an_onset() {
