@@ -315,6 +315,8 @@ impl Captured {
                     level,
                     message,
                 } => self.events.push((deadline_ns, level, message)),
+                // The runner's unit tests run no terminal and no campaign.
+                Queued::Link(_) | Queued::Segment { .. } => {}
             }
         }
         self
