@@ -47,9 +47,13 @@ struct RunArgs {
     #[arg(long)]
     log_dir: Option<PathBuf>,
     /// With --simulate: inject a fault into a virtual controller, as CONTROLLER:KIND@SECONDS
-    /// (a or b; stall, hang-up, drop, corrupt, delay; run time in s). Repeatable.
+    /// (a or b; stall, hang-up, drop, corrupt, delay, dead-switch; run time in s). Repeatable.
     #[arg(long, value_parser = daemon::runner::Injection::parse)]
     inject_fault: Vec<daemon::runner::Injection>,
+    /// Skip homing (for benches): trust the controllers' counters as they are, even where the
+    /// config homes an axis (`home = "lower-switch"`).
+    #[arg(long)]
+    no_home: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -461,6 +465,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 duration_s: cli.run.duration_s,
                 log_dir: cli.run.log_dir,
                 inject: cli.run.inject_fault,
+                no_home: cli.run.no_home,
             };
             let flags = daemon::runner::StopFlags::install()?;
             let outcome = daemon::runner::run(&opts, flags)?;

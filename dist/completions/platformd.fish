@@ -1,6 +1,6 @@
 # Print an optspec for argparse to handle cmd's options that are independent of any subcommand.
 function __fish_platformd_global_optspecs
-    string join \n profile= config= simulate fast duration-s= log-dir= inject-fault= h/help V/version
+    string join \n profile= config= simulate fast duration-s= log-dir= inject-fault= no-home h/help V/version
 end
 
 function __fish_platformd_needs_command
@@ -28,9 +28,10 @@ complete -c platformd -n "__fish_platformd_needs_command" -l profile -d 'Sea-sta
 complete -c platformd -n "__fish_platformd_needs_command" -l config -d 'Platform config (TOML, see configs/platform.toml); default: the built-in paper platform' -r -F
 complete -c platformd -n "__fish_platformd_needs_command" -l duration-s -d 'Sea time after which the motion ramps out and the platform parks, s (default: until stopped)' -r
 complete -c platformd -n "__fish_platformd_needs_command" -l log-dir -d 'Directory for the MCAP log (default: the config\'s, else $STATE_DIRECTORY, else ./logs)' -r -F
-complete -c platformd -n "__fish_platformd_needs_command" -l inject-fault -d 'With --simulate: inject a fault into a virtual controller, as CONTROLLER:KIND@SECONDS (a or b; stall, hang-up, drop, corrupt, delay; run time in s). Repeatable' -r
+complete -c platformd -n "__fish_platformd_needs_command" -l inject-fault -d 'With --simulate: inject a fault into a virtual controller, as CONTROLLER:KIND@SECONDS (a or b; stall, hang-up, drop, corrupt, delay, dead-switch; run time in s). Repeatable' -r
 complete -c platformd -n "__fish_platformd_needs_command" -l simulate -d 'Run against built-in virtual controllers on pseudo-terminals'
 complete -c platformd -n "__fish_platformd_needs_command" -l fast -d 'With --simulate: run ticks back to back on simulated time'
+complete -c platformd -n "__fish_platformd_needs_command" -l no-home -d 'Skip homing (for benches): trust the controllers\' counters as they are, even where the config homes an axis (`home = "lower-switch"`)'
 complete -c platformd -n "__fish_platformd_needs_command" -s h -l help -d 'Print help'
 complete -c platformd -n "__fish_platformd_needs_command" -s V -l version -d 'Print version'
 complete -c platformd -n "__fish_platformd_needs_command" -f -a "plan" -d 'Plan a profile and print its components, sea statistics and scale fit'

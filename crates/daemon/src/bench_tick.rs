@@ -207,7 +207,9 @@ pub fn run(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
         Some(p) => Profile::load(p)?,
         None => Profile::parse(Path::new("(built-in calm profile)"), BUILTIN_PROFILE)?,
     };
-    let setup = Setup::new(&config)?;
+    let mut setup = Setup::new(&config)?;
+    // A bench of the tick: no homing phase (the run's `--no-home`).
+    setup.homing = crate::homing::Homing::none();
     let plan = RunPlan::new(profile, config.platform.clone())?;
     let log_dir = std::env::temp_dir().join(format!("platformd-bench-tick-{}", std::process::id()));
     let start_unix_s = std::time::SystemTime::now()

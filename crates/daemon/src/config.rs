@@ -34,6 +34,13 @@ struct RawConfig {
     link: Option<RawLink>,
     log: Option<RawLog>,
     realtime: Option<crate::realtime::RawRealtime>,
+    homing: Option<RawHoming>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawHoming {
+    timeout_s: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -55,6 +62,8 @@ struct RawLinear {
     max_accel_mm_s2: Option<Spanned<f64>>,
     lead_mm_per_rev: Option<Spanned<f64>>,
     microstep_division: Option<Spanned<i64>>,
+    home: Option<Spanned<String>>,
+    home_speed_mm_s: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -67,6 +76,8 @@ struct RawAngular {
     max_accel_deg_s2: Option<Spanned<f64>>,
     gear_ratio: Option<Spanned<f64>>,
     microstep_division: Option<Spanned<i64>>,
+    home: Option<Spanned<String>>,
+    home_speed_deg_s: Option<Spanned<f64>>,
 }
 
 /// One axis's overrides, whichever its kind: values in lab units (`unit`) and the factor to SI.
@@ -82,6 +93,8 @@ struct AxisOverrides<'a> {
     lead: bool,
     drive: &'a Option<Spanned<f64>>,
     division: &'a Option<Spanned<i64>>,
+    home: &'a Option<Spanned<String>>,
+    home_speed: &'a Option<Spanned<f64>>,
 }
 
 impl RawLinear {
@@ -97,6 +110,8 @@ impl RawLinear {
             lead: true,
             drive: &self.lead_mm_per_rev,
             division: &self.microstep_division,
+            home: &self.home,
+            home_speed: &self.home_speed_mm_s,
         }
     }
 }
@@ -114,6 +129,8 @@ impl RawAngular {
             lead: false,
             drive: &self.gear_ratio,
             division: &self.microstep_division,
+            home: &self.home,
+            home_speed: &self.home_speed_deg_s,
         }
     }
 }
@@ -204,6 +221,8 @@ pub struct Config {
     pub queue_ticks: usize,
     /// Real-time settings of the tick thread (`[realtime]`; all off by default).
     pub realtime: crate::realtime::RealtimeConfig,
+    /// Homing per axis (`[axes.NAME] home`, `home_speed_*`) and `[homing] timeout_s`.
+    pub homing: crate::homing::HomingConfig,
 }
 
 impl Config {
@@ -239,6 +258,9 @@ impl Config {
             log_dir: None,
             queue_ticks: 4096,
             realtime: crate::realtime::RealtimeConfig::default(),
+            homing: crate::homing::HomingConfig::builtin(
+                Platform::builtin().axes.map(|a| a.continuous),
+            ),
         }
     }
 
@@ -336,6 +358,7 @@ impl Config {
             ));
         }
         let mut spans = Vec::new();
+        let mut homing = Vec::new();
         let overrides = [
             raw.axes.level.as_ref().map(RawLinear::overrides),
             raw.axes.lift.as_ref().map(RawLinear::overrides),
@@ -391,11 +414,54 @@ impl Config {
                 &key("microstep_division".into()),
                 a.microstep_division,
             )?;
+            homing.push((i, o.home, o.home_speed, key(format!("home_speed_{u}_s")), k));
             spans.push((
                 i,
                 name,
                 [o.travel_min, o.travel_max, o.neutral].map(|v| v.as_ref().map(|s| s.span())),
             ));
+        }
+        // Homing, once the axes are final (a homed axis needs travel ends; its speed its limit).
+        for (i, home, speed, speed_key, k) in homing {
+            let a = &c.platform.axes[i];
+            let h = &mut c.homing.axes[i];
+            let name = &a.name;
+            if let Some(m) = home {
+                h.mode = match m.get_ref().as_str() {
+                    "lower-switch" if !a.continuous => crate::homing::HomeMode::LowerSwitch,
+                    "lower-switch" => {
+                        return Err(err(
+                            m.span(),
+                            &format!("axes.{name}.home"),
+                            "\"lower-switch\" needs a lower limit switch, and this axis is continuous (no travel ends, no switches): allowed \"none\"".into(),
+                        ));
+                    }
+                    "none" => crate::homing::HomeMode::None,
+                    other => {
+                        return Err(err(
+                            m.span(),
+                            &format!("axes.{name}.home"),
+                            format!(
+                                "\"{other}\" is not a homing mode: allowed \"lower-switch\" or \"none\""
+                            ),
+                        ));
+                    }
+                };
+            }
+            if let Some(v) = speed {
+                let max = a.max_speed_m_or_rad_per_s / k;
+                let x = *v.get_ref();
+                if !(x.is_finite() && x > 0.0 && x <= max) {
+                    return Err(err(
+                        v.span(),
+                        &speed_key,
+                        format!(
+                            "{x} is out of range: allowed 0 < {speed_key} <= {max} (the axis's speed limit)"
+                        ),
+                    ));
+                }
+                h.speed_m_or_rad_per_s = Some(x * k);
+            }
         }
         for (i, name, s) in spans {
             let a = &c.platform.axes[i];
@@ -507,6 +573,17 @@ impl Config {
             )? as usize;
         }
         c.realtime = crate::realtime::parse(raw.realtime.as_ref(), path, text)?;
+        if let Some(t) = raw.homing.as_ref().and_then(|h| h.timeout_s.as_ref()) {
+            let v = *t.get_ref();
+            if !(v.is_finite() && (1.0..=3600.0).contains(&v)) {
+                return Err(err(
+                    t.span(),
+                    "homing.timeout_s",
+                    format!("{v} is out of range: allowed 1 <= timeout_s <= 3600"),
+                ));
+            }
+            c.homing.timeout_s = Some(v);
+        }
         Ok(c)
     }
 }
@@ -700,6 +777,44 @@ mod tests {
                 .message
                 .contains("bogus")
         );
+    }
+
+    #[test]
+    fn homing_keys_are_parsed_and_checked() {
+        use crate::homing::HomeMode;
+        let c = parse("").expect("ok");
+        let modes = c.homing.axes.map(|h| h.mode);
+        assert_eq!(
+            modes,
+            [
+                HomeMode::LowerSwitch,
+                HomeMode::LowerSwitch,
+                HomeMode::LowerSwitch,
+                HomeMode::None
+            ]
+        );
+        assert_eq!(c.homing.timeout_s, None);
+        let c = parse("[axes.lift]\nhome = \"none\"\n[axes.swing]\nhome_speed_deg_s = 2\n[homing]\ntimeout_s = 12\n")
+            .expect("ok");
+        assert_eq!(c.homing.axes[1].mode, HomeMode::None);
+        assert!(
+            (c.homing.axes[2].speed_m_or_rad_per_s.expect("speed") - 2f64.to_radians()).abs()
+                < 1e-15
+        );
+        assert_eq!(c.homing.timeout_s, Some(12.0));
+        let e = parse("[axes.rotary]\nhome = \"lower-switch\"\n").expect_err("no switch");
+        assert_eq!(
+            (e.key.as_deref(), e.line_col),
+            (Some("axes.rotary.home"), Some((2, 8)))
+        );
+        assert!(e.message.contains("continuous"), "{e}");
+        let e = parse("[axes.level]\nhome = \"upper\"\n").expect_err("bad mode");
+        assert!(e.message.contains("\"lower-switch\" or \"none\""), "{e}");
+        let e = parse("[axes.level]\nhome_speed_mm_s = 17\n").expect_err("too fast");
+        assert_eq!(e.key.as_deref(), Some("axes.level.home_speed_mm_s"), "{e}");
+        assert!(e.message.contains("<= 16"), "{e}");
+        let e = parse("[homing]\ntimeout_s = 0.5\n").expect_err("too short");
+        assert_eq!(e.key.as_deref(), Some("homing.timeout_s"), "{e}");
     }
 
     #[test]

@@ -16,6 +16,7 @@ pub mod campaign;
 pub mod config;
 pub mod feed;
 pub mod grbl_setup;
+pub mod homing;
 pub mod input;
 pub mod lifecycle;
 pub mod links;

@@ -7,6 +7,9 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
+    /// The homed axes run to their lower limit switches (`HM`), which reset their counters;
+    /// the other axes hold. Only when the config homes an axis (`[axes.NAME] home`).
+    Homing,
     /// Point-to-point move to the start pose (neutral).
     #[default]
     MoveToStart,
@@ -23,6 +26,7 @@ impl Phase {
     /// The phase as messages and the log name it (`move-to-start`, ...).
     pub fn name(self) -> &'static str {
         match self {
+            Phase::Homing => "homing",
             Phase::MoveToStart => "move-to-start",
             Phase::RampIn => "ramp-in",
             Phase::Run => "run",
@@ -63,8 +67,10 @@ impl Ramp {
 pub enum LifeEnd {
     /// The park move reached neutral.
     Parked,
-    /// A second stop request: stop the axes at once.
+    /// A second stop request (or any during homing): stop the axes at once.
     StoppedAtOnce,
+    /// Homing did not end within its timeout (a fault: the runner e-stops).
+    HomingTimedOut,
 }
 
 /// What an input did to the lifecycle.
@@ -80,7 +86,7 @@ pub enum Change {
 
 /// The run's timeline (docs/daemon.md, "Timeline"):
 ///
-/// `move-to-start` -> `ramp-in` (sea time 0 .. ramp_s) -> `run` (`--duration-s D` long, at full
+/// [`homing`](Lifecycle::homing_first) -> `move-to-start` -> `ramp-in` (sea time 0 .. ramp_s) -> `run` (`--duration-s D` long, at full
 /// motion) -> `ramp-out` (ramp_s long) -> `park` -> end. So a run of duration D moves the
 /// platform for D + 2 ramp_s of sea time. `ramp_s = 0` jumps (the planners still enforce every
 /// limit). A first stop request ramps out from the ramp factor reached (or parks, before the
@@ -96,6 +102,8 @@ pub struct Lifecycle {
     /// Ramp-out start: sea time and envelope parameter then.
     ramp_out_from: Option<(f64, f64)>,
     u: f64,
+    /// How long homing may take, s (homing phase only).
+    homing_timeout_s: f64,
 }
 
 impl Lifecycle {
@@ -110,6 +118,29 @@ impl Lifecycle {
             run_from_s: None,
             ramp_out_from: None,
             u: 0.0,
+            homing_timeout_s: 0.0,
+        }
+    }
+
+    /// The same run, homing first: it starts in [`Phase::Homing`], which must end within
+    /// `timeout_s` (s, from the first homing tick).
+    pub fn homing_first(mut self, timeout_s: f64) -> Lifecycle {
+        self.phase = Phase::Homing;
+        self.homing_timeout_s = timeout_s;
+        self
+    }
+
+    /// A homing tick `elapsed_s` after homing began; `all_homed` once every homed axis reports
+    /// `HOMED` at its switch. Enters move-to-start when all are homed; ends the run
+    /// ([`LifeEnd::HomingTimedOut`]) once the timeout has passed without. Outside homing: no
+    /// change.
+    pub fn on_homing(&mut self, elapsed_s: f64, all_homed: bool) -> Change {
+        match self.phase {
+            Phase::Homing if all_homed => self.enter(Phase::MoveToStart),
+            Phase::Homing if elapsed_s >= self.homing_timeout_s => {
+                Change::End(LifeEnd::HomingTimedOut)
+            }
+            _ => Change::None,
         }
     }
 
@@ -152,6 +183,9 @@ impl Lifecycle {
                 self.enter(Phase::RampOut)
             }
             Phase::MoveToStart => self.enter(Phase::Park),
+            // An axis that is not homed yet has no trusted position to park to: stop where
+            // the axes are.
+            Phase::Homing => Change::End(LifeEnd::StoppedAtOnce),
             Phase::RampOut | Phase::Park => Change::None,
         }
     }
@@ -230,7 +264,8 @@ impl Lifecycle {
 mod tests {
     use super::*;
 
-    const ALL: [Phase; 5] = [
+    const ALL: [Phase; 6] = [
+        Phase::Homing,
         Phase::MoveToStart,
         Phase::RampIn,
         Phase::Run,
@@ -240,10 +275,13 @@ mod tests {
 
     /// A lifecycle driven into `phase` through its own transitions.
     fn in_phase(phase: Phase, ramp_s: f64) -> Lifecycle {
-        let mut l = Lifecycle::new(ramp_s, None);
+        let mut l = Lifecycle::new(ramp_s, None).homing_first(30.0);
         let mut t = 0.0;
         while l.phase() != phase {
             match l.phase() {
+                Phase::Homing => {
+                    l.on_homing(1.0, true);
+                }
                 Phase::MoveToStart => {
                     l.on_goal_reached();
                 }
@@ -274,6 +312,7 @@ mod tests {
     #[test]
     fn every_phase_on_a_first_stop_request() {
         let expect = [
+            (Phase::Homing, Change::End(LifeEnd::StoppedAtOnce)),
             (Phase::MoveToStart, Change::Entered(Phase::Park)),
             (Phase::RampIn, Change::Entered(Phase::RampOut)),
             (Phase::Run, Change::Entered(Phase::RampOut)),
@@ -303,6 +342,7 @@ mod tests {
     #[test]
     fn every_phase_on_goal_reached() {
         let expect = [
+            (Phase::Homing, Change::None),
             (Phase::MoveToStart, Change::Entered(Phase::RampIn)),
             (Phase::RampIn, Change::None),
             (Phase::Run, Change::None),
@@ -316,6 +356,44 @@ mod tests {
     }
 
     #[test]
+    fn every_phase_on_homing() {
+        // Only the homing phase reacts: all homed -> move-to-start; not homed in time -> end.
+        for p in ALL {
+            let mut l = in_phase(p, 2.0);
+            let (done, late) = (
+                l.on_homing(1.0, true),
+                in_phase(p, 2.0).on_homing(30.0, false),
+            );
+            if p == Phase::Homing {
+                assert_eq!(done, Change::Entered(Phase::MoveToStart));
+                assert_eq!(late, Change::End(LifeEnd::HomingTimedOut));
+            } else {
+                assert_eq!((done, late), (Change::None, Change::None), "{p:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn homing_waits_until_its_timeout_then_ends() {
+        let mut l = Lifecycle::new(2.0, Some(1.0)).homing_first(5.0);
+        assert!(!l.in_motion() && !l.stopping());
+        assert_eq!(l.on_goal_reached(), Change::None);
+        assert_eq!(l.on_sea_time(3.0), (Ramp::OFF, Change::None));
+        assert_eq!(l.on_homing(4.99, false), Change::None);
+        assert_eq!(l.phase(), Phase::Homing);
+        assert_eq!(
+            l.on_homing(5.0, false),
+            Change::End(LifeEnd::HomingTimedOut)
+        );
+        // Homed on the last tick in time: the run goes on through the whole timeline.
+        let mut l = Lifecycle::new(2.0, Some(1.0)).homing_first(5.0);
+        assert_eq!(l.on_homing(4.99, true), Change::Entered(Phase::MoveToStart));
+        assert_eq!(l.on_goal_reached(), Change::Entered(Phase::RampIn));
+        // A second homing report changes nothing once homed.
+        assert_eq!(l.on_homing(10.0, false), Change::None);
+    }
+
+    #[test]
     fn a_stop_while_moving_to_start_parks_after_the_move() {
         let mut l = Lifecycle::new(2.0, None);
         assert_eq!(l.on_stop_request(0.0), Change::Entered(Phase::Park));
@@ -324,7 +402,7 @@ mod tests {
 
     #[test]
     fn outside_motion_the_ramp_is_off() {
-        for p in [Phase::MoveToStart, Phase::Park] {
+        for p in [Phase::Homing, Phase::MoveToStart, Phase::Park] {
             let mut l = in_phase(p, 2.0);
             assert_eq!(l.on_sea_time(1.0), (Ramp::OFF, Change::None));
         }

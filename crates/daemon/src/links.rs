@@ -105,6 +105,48 @@ impl<D: Driver> Links<D> {
         Ok(positions)
     }
 
+    /// Starts homing `axis` toward its lower switch at `rate_usteps_per_s` (`HM`).
+    pub fn home(
+        &mut self,
+        axis: crate::axes::AxisId,
+        rate_usteps_per_s: u32,
+    ) -> Result<(), LinkFault> {
+        let c = axis.controller();
+        let slot = if c.axes()[0] == axis {
+            stepper::protocol::AxisSlot::One
+        } else {
+            stepper::protocol::AxisSlot::Two
+        };
+        self.drivers[c]
+            .home(slot, rate_usteps_per_s)
+            .map_err(|error| LinkFault {
+                controller: c,
+                error,
+            })
+    }
+
+    /// Positions and status of both controllers without moving them (the homing phase's
+    /// tick): a reply missing after its retries is [`TickReply::Missed`], as in
+    /// [`Links::exchange`], and the client turns a run of them into a fault.
+    pub fn poll(&mut self) -> Result<PerController<TickReply>, LinkFault> {
+        let mut replies = PerController([TickReply::Pending; 2]);
+        for ((c, d), r) in self.drivers.iter_mut().zip(replies.0.iter_mut()) {
+            *r = match d.query() {
+                Ok(fb) => TickReply::Feedback(fb),
+                Err(DriverError::Native(stepper::controller::ControllerError::NoReply {
+                    attempts,
+                })) => TickReply::Missed { attempts },
+                Err(error) => {
+                    return Err(LinkFault {
+                        controller: c,
+                        error,
+                    });
+                }
+            };
+        }
+        Ok(replies)
+    }
+
     /// Decelerating stop, then the drivers disabled, on both controllers.
     pub fn stop_and_disable(&mut self) -> StopReport {
         StopReport {

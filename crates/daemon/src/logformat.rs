@@ -550,7 +550,8 @@ fn foxglove_frame_transform_schema() -> Value {
 // Phases.
 
 /// Every lifecycle phase, in lifecycle order; the log's `phase` is one of their names.
-pub const PHASES: [Phase; 5] = [
+pub const PHASES: [Phase; 6] = [
+    Phase::Homing,
     Phase::MoveToStart,
     Phase::RampIn,
     Phase::Run,
@@ -558,11 +559,12 @@ pub const PHASES: [Phase; 5] = [
     Phase::Park,
 ];
 
-/// The log's name of a phase (`move_to_start`, `ramp_in`, `run`, `ramp_out`, `park`).
+/// The log's name of a phase (`homing`, `move_to_start`, `ramp_in`, `run`, `ramp_out`, `park`).
 pub fn phase_name(phase: Phase) -> &'static str {
     // Exhaustive on purpose: a new phase does not compile until it has a name here (and a place
     // in PHASES).
     match phase {
+        Phase::Homing => "homing",
         Phase::MoveToStart => "move_to_start",
         Phase::RampIn => "ramp_in",
         Phase::Run => "run",

@@ -50,6 +50,12 @@ pub enum Ending {
         /// Which controllers confirmed.
         stop: String,
     },
+    /// A stop request during homing stopped the axes where they were: an axis that is not
+    /// homed has no trusted position to park to.
+    StoppedWhileHoming {
+        /// Which controllers confirmed.
+        stop: String,
+    },
     /// A controller fault; every controller was sent an emergency stop.
     ControllerFault {
         /// What failed, and where.
@@ -83,7 +89,9 @@ impl Ending {
             Ending::StopNotConfirmed { .. }
             | Ending::ControllerFault { .. }
             | Ending::LimitSwitch { .. } => ExitStatus::ControllerFault,
-            Ending::StoppedAtOnce { .. } => ExitStatus::StoppedAtOnce,
+            Ending::StoppedAtOnce { .. } | Ending::StoppedWhileHoming { .. } => {
+                ExitStatus::StoppedAtOnce
+            }
             Ending::LogFault { .. } => ExitStatus::LogFault,
         }
     }
@@ -99,6 +107,10 @@ impl fmt::Display for Ending {
             Ending::StoppedAtOnce { stop } => write!(
                 f,
                 "second stop request: axes stopped at once, not parked (stop: {stop})"
+            ),
+            Ending::StoppedWhileHoming { stop } => write!(
+                f,
+                "stop request while homing: axes stopped where they are, not parked (an axis not yet homed has no trusted position to park to; stop: {stop})"
             ),
             Ending::ControllerFault { fault, estop } => {
                 write!(f, "fault: {fault}; emergency stop: {estop}")

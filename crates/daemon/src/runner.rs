@@ -106,12 +106,14 @@ pub struct RunOptions {
     pub log_dir: Option<PathBuf>,
     /// Faults to inject into the virtual controllers (with `simulate` only).
     pub inject: Vec<Injection>,
+    /// Skip homing (`--no-home`, for benches): the counters are trusted as they are.
+    pub no_home: bool,
 }
 
 /// A malformed `--inject-fault` value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "--inject-fault {0}: expected CONTROLLER:KIND@SECONDS with CONTROLLER a or b, KIND stall, hang-up, drop, corrupt or delay, SECONDS >= 0"
+    "--inject-fault {0}: expected CONTROLLER:KIND@SECONDS with CONTROLLER a or b, KIND stall, hang-up, drop, corrupt, delay or dead-switch, SECONDS >= 0"
 )]
 pub struct BadInjection(String);
 
@@ -128,8 +130,9 @@ pub struct Injection {
 
 impl Injection {
     /// Parses `CONTROLLER:KIND@SECONDS`: controller `a` or `b`; kind `stall`, `hang-up`,
-    /// `drop` (the next 5 replies), `corrupt` (the next 5 replies) or `delay` (the next 5
-    /// replies by a tick and a half, as a fraction of a 50 Hz tick: 30 ms).
+    /// `drop` (the next 5 replies), `corrupt` (the next 5 replies), `delay` (the next 5
+    /// replies by a tick and a half, as a fraction of a 50 Hz tick: 30 ms) or `dead-switch`
+    /// (the controller's lower limit switches never trip from then on: homing never ends).
     pub fn parse(s: &str) -> Result<Injection, BadInjection> {
         use stepper::virtual_controller::Fault;
         let bad = || BadInjection(s.to_owned());
@@ -139,6 +142,7 @@ impl Injection {
         let fault = match kind {
             "stall" => Fault::Stall,
             "hang-up" => Fault::HangUp,
+            "dead-switch" => Fault::DeadSwitches,
             "drop" => Fault::DropReplies(5),
             "corrupt" => Fault::CorruptReplies(5),
             "delay" => Fault::DelayReplies {
@@ -261,13 +265,15 @@ pub struct Runner<C: Clock, D: Driver> {
     io: RunIo,
     next_tick: u64,
     goal_wait: GoalWait,
+    homing: crate::homing::HomingRun,
     /// Clock time of tick 0: when the controllers were connected (connecting takes its time).
     origin: Duration,
 }
 
 impl<C: Clock, D: Driver> Runner<C, D> {
     /// Connects both controllers through `drivers`, checks that every axis reports a position
-    /// within its travel, and prepares the move to the start pose.
+    /// within its travel (a homed axis after homing), and prepares the homing phase (when
+    /// `setup.homing` homes an axis) or the move to the start pose.
     pub fn connect(
         plan: RunPlan,
         setup: Setup,
@@ -281,6 +287,10 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         let positions = links.connect(&setup.axes)?;
         for (a, &p) in positions.iter() {
             let axis = &setup.axes[a];
+            // Before homing the counter means nothing; homing checks where it ends.
+            if setup.homing.axes[a].is_some() {
+                continue;
+            }
             if let (Some(lo), Some(hi)) = (axis.travel_min_usteps(), axis.travel_max_usteps())
                 && !(lo..=hi).contains(&p)
             {
@@ -305,9 +315,14 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             rec.command_position = rec.feedback_position;
         }
         let origin = clock.now();
+        let mut life = Lifecycle::new(setup.ramp_s, duration_s);
+        if setup.homing.any() {
+            life = life.homing_first(setup.homing.timeout.as_secs_f64());
+        }
         Ok(Runner {
             motion: Motion::new(&plan, setup.period),
-            life: Lifecycle::new(setup.ramp_s, duration_s),
+            life,
+            homing: crate::homing::HomingRun::default(),
             plan,
             clock,
             planners,
@@ -486,6 +501,10 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             let positions = self.planners.last().map(|_, o| o.position_usteps);
             self.planners.restart_at_rest(&positions);
         }
+        if self.life.phase() == Phase::Homing {
+            self.home_tick(deadline)?;
+            return Ok(true);
+        }
         let targets = if self.life.in_motion() {
             self.plan_motion(n, deadline, skipped > 0)?
         } else {
@@ -510,6 +529,119 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             self.io.event(deadline, Level::Warning, ep.message());
         }
         Ok(true)
+    }
+
+    /// The homing phase's tick: `HM` to every homed axis on the first, then the positions of
+    /// both controllers (no move is commanded: the controllers run to their switches). Target
+    /// and command in the record are the reported positions. Ends in move-to-start once every
+    /// homed axis reports `HOMED` with its counter at `travel_min`; a timeout, a wrong home
+    /// position or a switch on the way is a fault.
+    fn home_tick(&mut self, deadline: Duration) -> Result<(), Abort> {
+        use crate::homing::{AxisHomingState, axis_state};
+        let homing = self.setup.homing;
+        let started = match self.homing.started_at {
+            Some(t) => t,
+            None => {
+                for (a, h) in homing.axes.iter() {
+                    if let Some(h) = h {
+                        self.links.home(a, h.rate_usteps_per_s)?;
+                    }
+                }
+                self.io.event(
+                    deadline,
+                    Level::Info,
+                    format!("{}: started", homing.describe(&self.setup.axes)),
+                );
+                self.io.notifier.status("homing");
+                self.homing.started_at = Some(deadline);
+                deadline
+            }
+        };
+        self.tel.no_motion();
+        let elapsed_s = deadline.saturating_sub(started).as_secs_f64();
+        let replies = self.links.poll()?;
+        for (c, reply) in replies.iter() {
+            match *reply {
+                TickReply::Feedback(fb) => {
+                    for (slot, a) in c.axes().into_iter().enumerate() {
+                        let status = fb.status[slot].0;
+                        let usteps = i64::from(fb.positions_usteps[slot]);
+                        let axis = &self.setup.axes[a];
+                        let rec = &mut self.tel.record.axes[a.index()];
+                        rec.feedback_usteps = usteps;
+                        rec.feedback_position = axis.from_usteps(usteps);
+                        rec.status = status;
+                        let state = axis_state(a, homing.axes[a], usteps, status)
+                            .map_err(|e| Abort::Fault(format!("homing: {e}")))?;
+                        if state == AxisHomingState::Homed && !self.homing.done[a] {
+                            self.homing.done[a] = true;
+                            let (unit, k) = a.kind().display();
+                            self.io.event(
+                                deadline,
+                                Level::Info,
+                                format!(
+                                    "homed {a} after {elapsed_s:.2} s: at its lower switch, the counter reads travel_min = {:.4} {unit} ({usteps} microsteps)",
+                                    axis.from_usteps(usteps) * k
+                                ),
+                            );
+                        }
+                    }
+                }
+                TickReply::Missed { attempts } => self.io.event(
+                    deadline,
+                    Level::Warning,
+                    format!("{c}: no valid reply after {attempts} attempts while homing"),
+                ),
+                TickReply::Pending => {}
+            }
+        }
+        // The daemon commands nothing while the controllers home: the planners rest where the
+        // axes are, so move-to-start starts from the homed positions at rest.
+        let positions = PerAxis::from_fn(|a| self.tel.record.axes[a.index()].feedback_usteps);
+        self.planners.restart_at_rest(&positions);
+        let axes = &self.setup.axes;
+        let targets = PerAxis::from_fn(|a| crate::motion::Target {
+            position: axes[a].from_usteps(positions[a]),
+            velocity: 0.0,
+        });
+        self.tel.axes(
+            &targets,
+            self.planners.last(),
+            |a, u| axes[a].from_usteps(u),
+            false,
+        );
+        let all_homed = homing
+            .axes
+            .iter()
+            .all(|(a, h)| h.is_none() || self.homing.done[a]);
+        match self.life.on_homing(elapsed_s, all_homed) {
+            Change::Entered(_) => self.io.event(
+                deadline,
+                Level::Info,
+                format!("homing done in {elapsed_s:.2} s: moving to the start pose"),
+            ),
+            Change::End(_) => {
+                let late: Vec<String> = homing
+                    .axes
+                    .iter()
+                    .filter(|(a, h)| h.is_some() && !self.homing.done[*a])
+                    .map(|(a, _)| {
+                        let r = &self.tel.record.axes[a.index()];
+                        format!(
+                            "{a} not homed (reports {} microsteps, status 0x{:02x})",
+                            r.feedback_usteps, r.status
+                        )
+                    })
+                    .collect();
+                return Err(Abort::Fault(format!(
+                    "homing timed out after {elapsed_s:.2} s (homing.timeout_s = {:.1}): {}",
+                    homing.timeout.as_secs_f64(),
+                    late.join(", ")
+                )));
+            }
+            Change::None => {}
+        }
+        Ok(())
     }
 
     /// Motion phases: model, ramp, planners. Returns the ramped targets.
@@ -611,10 +743,17 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                 TickReply::Feedback(fb) => {
                     for (slot, a) in c.axes().into_iter().enumerate() {
                         let status = fb.status[slot].0;
-                        if status & (AxisStatus::LIMIT_MIN | AxisStatus::LIMIT_MAX) != 0 {
+                        let usteps = i64::from(fb.positions_usteps[slot]);
+                        // A homed axis starts move-to-start on the switch it homed on.
+                        let on_home_switch = self.life.phase() == Phase::MoveToStart
+                            && self.homing.done[a]
+                            && status & AxisStatus::LIMIT_MAX == 0
+                            && self.setup.homing.axes[a].is_some_and(|h| h.home_usteps == usteps);
+                        if status & (AxisStatus::LIMIT_MIN | AxisStatus::LIMIT_MAX) != 0
+                            && !on_home_switch
+                        {
                             return Err(Abort::LimitSwitch(a, status));
                         }
-                        let usteps = i64::from(fb.positions_usteps[slot]);
                         let axis = &self.setup.axes[a];
                         let rec = self.tel.record.axes[a.index()];
                         self.tel.feedback(a, rec.command_position, axis.from_usteps(usteps));
@@ -656,6 +795,14 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                     None => Ending::StopNotConfirmed {
                         stop: report.describe(),
                     },
+                }
+            }
+            Err(Abort::AtOnce) if self.life.phase() == Phase::Homing => {
+                self.io
+                    .notifier
+                    .stopping("stop request while homing: axes stopped at once");
+                Ending::StoppedWhileHoming {
+                    stop: self.links.stop().describe(),
                 }
             }
             Err(Abort::AtOnce) => {
@@ -840,7 +987,26 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
         Some(p) => Config::load(p)?,
         None => Config::builtin(),
     };
-    let setup = Setup::new(&config)?;
+    let mut setup = Setup::new(&config)?;
+    if opts.no_home {
+        setup.homing = crate::homing::Homing::none();
+    } else if !opts.simulate {
+        // Under --simulate the virtual controllers (native, with switches) stand in for any
+        // driver; a real GRBL board cannot home through this daemon.
+        crate::homing::check_drivers(
+            &setup.homing,
+            [
+                setup.links[ControllerId::A].driver,
+                setup.links[ControllerId::B].driver,
+            ],
+            setup.config_path(),
+        )?;
+    }
+    setup.notes.push(if opts.no_home {
+        "homing: none (--no-home): the counters are trusted as the controllers report them".into()
+    } else {
+        setup.homing.describe(&setup.axes)
+    });
     let plan = RunPlan::new(profile, config.platform.clone())?;
     let clock: SharedClock = if opts.fast {
         Arc::new(ManualClock::new())

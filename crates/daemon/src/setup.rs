@@ -53,6 +53,9 @@ pub struct Setup {
     pub links: PerController<LinkSetup>,
     /// What setup changed from the config and why (logged at start).
     pub notes: Vec<String>,
+    /// Which axes are homed before move-to-start, how fast, and the phase's timeout
+    /// (`crate::homing`; [`crate::homing::Homing::none`] with `--no-home`).
+    pub homing: crate::homing::Homing,
 }
 
 impl Setup {
@@ -123,7 +126,9 @@ impl Setup {
                 grbl: port.grbl.clone(),
             });
         }
+        let homing = crate::homing::Homing::derive(&config.homing, &axes);
         Ok(Setup {
+            homing,
             config_path,
             period,
             tick_hz: config.tick_hz,

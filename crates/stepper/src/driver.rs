@@ -124,6 +124,18 @@ pub trait Driver {
     /// Disables (de-energises) the axes' drivers.
     fn disable(&mut self) -> Result<(), DriverError>;
 
+    /// Starts homing the axis in `slot` toward its lower limit switch at `rate_usteps_per_s`
+    /// (`HM`); progress shows in [`Driver::query`]'s status (`HOMING`, then `HOMED`). A driver
+    /// whose controller cannot home refuses.
+    fn home(&mut self, slot: AxisSlot, rate_usteps_per_s: u32) -> Result<(), DriverError> {
+        let _ = rate_usteps_per_s;
+        Err(DriverError::Refused(format!(
+            "the {} driver cannot home axis {}",
+            self.kind().name(),
+            slot.number()
+        )))
+    }
+
     /// Counters so far.
     fn stats(&self) -> DriverStats;
 }
@@ -244,6 +256,10 @@ impl<T: Transport> Driver for NativeDriver<T> {
         Ok(self.controller.enable(false)?)
     }
 
+    fn home(&mut self, slot: AxisSlot, rate_usteps_per_s: u32) -> Result<(), DriverError> {
+        Ok(self.controller.home(slot, rate_usteps_per_s)?)
+    }
+
     fn stats(&self) -> DriverStats {
         let s = self.controller.stats();
         DriverStats {
@@ -300,6 +316,9 @@ impl<D: Driver + ?Sized> Driver for Box<D> {
     }
     fn disable(&mut self) -> Result<(), DriverError> {
         (**self).disable()
+    }
+    fn home(&mut self, slot: AxisSlot, rate_usteps_per_s: u32) -> Result<(), DriverError> {
+        (**self).home(slot, rate_usteps_per_s)
     }
     fn stats(&self) -> DriverStats {
         (**self).stats()

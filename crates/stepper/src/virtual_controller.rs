@@ -130,6 +130,9 @@ pub enum Fault {
     Resume,
     /// Close the port and end the thread.
     HangUp,
+    /// The lower limit switches stop working (a broken wire): they never trip, so homing runs
+    /// on past them until the host gives up (and a move below travel is no longer caught).
+    DeadSwitches,
 }
 
 #[derive(Debug, Default)]
@@ -140,6 +143,7 @@ struct FaultState {
     delay_by: Duration,
     stalled: bool,
     hang_up: bool,
+    dead_switches: bool,
 }
 
 /// Counters of a virtual controller.
@@ -282,6 +286,7 @@ impl VirtualController {
             Fault::Stall => f.stalled = true,
             Fault::Resume => f.stalled = false,
             Fault::HangUp => f.hang_up = true,
+            Fault::DeadSwitches => f.dead_switches = true,
         }
     }
 
@@ -328,17 +333,21 @@ struct AxisModel {
     accum: u128,
     homing: Option<u32>,
     homed: bool,
+    /// The lower switch never trips ([`Fault::DeadSwitches`]).
+    dead_min: bool,
 }
 
 impl AxisModel {
+    fn switch_min(&self) -> Option<i64> {
+        self.phys.switch_min_usteps.filter(|_| !self.dead_min)
+    }
+
     fn counter(&self) -> i64 {
         self.physical - self.origin
     }
 
     fn at_min(&self) -> bool {
-        self.phys
-            .switch_min_usteps
-            .is_some_and(|s| self.physical <= s)
+        self.switch_min().is_some_and(|s| self.physical <= s)
     }
 
     fn at_max(&self) -> bool {
@@ -377,11 +386,7 @@ impl AxisModel {
         }
         let steps = i64::try_from(steps).unwrap_or(i64::MAX);
         let mut next = self.physical.saturating_add(dir.saturating_mul(steps));
-        if let Some(s) = self
-            .phys
-            .switch_min_usteps
-            .filter(|&s| dir < 0 && next <= s)
-        {
+        if let Some(s) = self.switch_min().filter(|&s| dir < 0 && next <= s) {
             next = s;
             self.physical = next;
             if self.homing.is_some() {
@@ -461,6 +466,7 @@ impl Model {
             accum: 0,
             homing: None,
             homed: false,
+            dead_min: false,
         });
         Self {
             id,
@@ -686,6 +692,11 @@ fn serve<P: serialport::SerialPort>(
                         model.stats.ignored_while_stalled += 1;
                         (line_start, line_bytes) = (None, 0);
                         continue;
+                    }
+                    if lock(&shared.faults).dead_switches {
+                        for a in &mut model.axes {
+                            a.dead_min = true;
+                        }
                     }
                     match decode_command(line) {
                         Ok((seq, cmd)) => {
