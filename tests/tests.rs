@@ -7,6 +7,7 @@ mod util;
 mod bench_tick;
 mod cli;
 mod daemon_run;
+mod homing;
 mod log_files;
 mod no_panic;
 mod offline;

@@ -131,3 +131,137 @@ pub fn files_ending(dir: &Path, suffix: &str) -> Vec<PathBuf> {
     v.sort();
     v
 }
+
+/// The worst of one axis in a limits audit: ratios of the largest step per tick to the speed
+/// limit's `D` and of the largest change of step to the acceleration limit's `A` (microsteps
+/// per tick and per tick^2, `stepper::planner::TickLimits`), and where they were.
+#[derive(Debug, Clone, Default)]
+pub struct AxisAudit {
+    pub speed_ratio: f64,
+    pub accel_ratio: f64,
+    pub speed_at: String,
+    pub accel_at: String,
+}
+
+/// The limits audit of issue 10: in the log at `path`, every axis's commanded microsteps per
+/// tick (`/platform/command`) stay within the speed limit (`|d| <= D`) and their change from
+/// one tick to the next within the acceleration limit plus one microstep per tick^2 of
+/// quantisation (`|d - d_prev| <= A + 1`), in every phase: move-to-start, ramps, run, park, and
+/// the first tick after a gap (`/tick` `skipped_before > 0`: the controllers rested during the
+/// gap, so the step counts from rest). During homing the controller runs to its switch on its
+/// own at the homing speed (`HM`: the daemon commands nothing, the record's command is the
+/// reported position): its speed is checked (except on the tick homing ends, when the counter
+/// is set to the switch position), its start and its stop at the switch are steps in
+/// speed that no host planner shapes (as on GRBL), so the acceleration check restarts from rest
+/// after homing. Records lost from the logger's queue (a gap in `/tick` `tick` not explained by
+/// skipped ticks) restart the check from the next pair. The limits come from the platform
+/// config stored in the log itself. Panics (fails the test) on any violation; returns the worst
+/// ratios per axis and appends them to `CARGO_TARGET_TMPDIR/limits-audit.tsv` (one line per
+/// log) so a suite run can report the worst over every log.
+pub fn audit_limits(path: &Path) -> [AxisAudit; 4] {
+    use daemon::axes::AxisId;
+    let log = read_log(path, true);
+    let text = log
+        .metadata
+        .get(daemon::logformat::METADATA_PLATFORM)
+        .and_then(|m| m.get(daemon::logformat::METADATA_TEXT_KEY))
+        .cloned()
+        .unwrap_or_default();
+    let config = if text.is_empty() {
+        daemon::config::Config::builtin()
+    } else {
+        daemon::config::Config::parse(Path::new("(log)"), &text).expect("the log's config")
+    };
+    let setup = daemon::setup::Setup::new(&config).expect("the log's setup");
+    let cmds: Vec<&LogMessage> = log.topic("/platform/command").collect();
+    let targets: Vec<&LogMessage> = log.topic("/platform/target").collect();
+    let ticks: Vec<&LogMessage> = log.topic("/tick").collect();
+    let fbs: Vec<&LogMessage> = log.topic("/platform/feedback").collect();
+    let n = cmds
+        .len()
+        .min(targets.len())
+        .min(ticks.len())
+        .min(fbs.len());
+    let mut out: [AxisAudit; 4] = Default::default();
+    for a in AxisId::ALL {
+        let lim = stepper::planner::TickLimits::new(&setup.axes[a], setup.period).expect("limits");
+        let audit = &mut out[a.index()];
+        let mut prev: Option<(i64, i64)> = None; // (position, step)
+        for k in 0..n {
+            let tick = ticks[k].json["tick"].as_u64().expect("tick");
+            let skipped = ticks[k].json["skipped_before"].as_u64().unwrap_or(0);
+            let phase = targets[k].json["phase"].as_str().unwrap_or("").to_owned();
+            let pos = cmds[k].json[a.name()]["usteps"].as_i64().expect("usteps");
+            let contiguous =
+                k > 0 && ticks[k - 1].json["tick"].as_u64().expect("tick") + 1 + skipped == tick;
+            let Some((p0, d0)) = prev.filter(|_| contiguous) else {
+                prev = Some((pos, 0));
+                continue;
+            };
+            let d = pos - p0;
+            let d_prev = if skipped > 0 { 0 } else { d0 };
+            // The tick homing ends on, the controller sets the counter to the switch position:
+            // a jump of the counter, not motion.
+            let homing_flag =
+                |m: &LogMessage| m.json[a.name()]["status"].as_u64().unwrap_or(0) & 0x80 != 0;
+            if phase == "homing" && homing_flag(fbs[k - 1]) && !homing_flag(fbs[k]) {
+                prev = Some((pos, 0));
+                continue;
+            }
+            let at = format!("{} tick {tick} ({phase})", path.display());
+            let speed = d.abs() as f64 / lim.max_usteps_per_tick as f64;
+            assert!(
+                d.abs() <= lim.max_usteps_per_tick,
+                "{a}: {d} microsteps in one tick > {} at {at}",
+                lim.max_usteps_per_tick
+            );
+            if speed > audit.speed_ratio {
+                (audit.speed_ratio, audit.speed_at) = (speed, at.clone());
+            }
+            if phase == "homing" {
+                // The controller's own motion; it rests at the switch when homing ends.
+                prev = Some((pos, 0));
+                continue;
+            }
+            let dd = (d - d_prev).abs();
+            assert!(
+                dd <= lim.max_usteps_per_tick2 + 1,
+                "{a}: step changed by {dd} microsteps/tick^2 > {} + 1 at {at}",
+                lim.max_usteps_per_tick2
+            );
+            let accel = dd as f64 / lim.max_usteps_per_tick2 as f64;
+            if accel > audit.accel_ratio {
+                (audit.accel_ratio, audit.accel_at) = (accel, at);
+            }
+            prev = Some((pos, d));
+        }
+    }
+    let mut line = path.display().to_string();
+    for (a, r) in AxisId::ALL.iter().zip(&out) {
+        line.push_str(&format!(
+            "\t{a}\t{:.4}\t{:.4}\t{}\t{}",
+            r.speed_ratio, r.accel_ratio, r.speed_at, r.accel_at
+        ));
+    }
+    line.push('\n');
+    use std::io::Write;
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(Path::new(env!("CARGO_TARGET_TMPDIR")).join("limits-audit.tsv"))
+    {
+        let _ = f.write_all(line.as_bytes());
+    }
+    out
+}
+
+/// [`audit_limits`] on every complete `.mcap` log in `dir` (and its `.mcap.partial` files);
+/// the number of logs audited.
+pub fn audit_logs_in(dir: &Path) -> usize {
+    let mut logs = files_ending(dir, ".mcap");
+    logs.extend(files_ending(dir, ".mcap.partial"));
+    for l in &logs {
+        audit_limits(l);
+    }
+    logs.len()
+}
