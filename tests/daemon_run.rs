@@ -215,6 +215,8 @@ fn spawn_real_time(dir: &Path, config: &Path) -> Child {
             "--config",
             config.to_str().unwrap_or_default(),
             "--simulate",
+            // Real time: the signals are about the motion, not the 25 s of homing first.
+            "--no-home",
             "--log-dir",
             dir.to_str().unwrap_or_default(),
         ])
@@ -466,6 +468,8 @@ fn injected_faults_end_as_documented() {
             dir.to_str().unwrap_or_default(),
             "--inject-fault",
             fault,
+            // The faults are injected 5 s into the motion, not into homing.
+            "--no-home",
         ]);
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert_eq!(out.status.code(), Some(code), "{fault}: {stdout}");

@@ -117,6 +117,8 @@ fn spawn_real_time(dir: &Path) -> Child {
             "--config",
             &config.display().to_string(),
             "--simulate",
+            // Real time, killed mid-motion: no 25 s of homing first.
+            "--no-home",
             "--log-dir",
             &dir.display().to_string(),
         ])

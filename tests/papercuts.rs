@@ -556,6 +556,7 @@ fn fast_run_report(name: &str, profile: &str, duration_s: &str) -> String {
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let log = files_ending(&logs, ".mcap").pop().expect("a log");
+    crate::util::audit_limits(&log);
     let report = dir.join("report");
     let out = platformd(&["report", &s(&log), "--out", &s(&report)]);
     assert!(out.status.success(), "{}", stderr(&out));

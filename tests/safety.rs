@@ -177,7 +177,10 @@ fn resuming_after_a_gap_starts_from_rest_within_the_acceleration_limit() {
 #[test]
 fn a_start_outside_travel_is_refused() {
     let _pty = pty_lock();
-    let (_, setup, _) = plan_and_setup();
+    let (_, mut setup, _) = plan_and_setup();
+    // Trusted counters (--no-home): a homed axis's counter is made true by homing instead
+    // (tests/homing.rs), so only an axis that is not homed is refused here.
+    setup.homing = daemon::homing::Homing::none();
     let mut vcs = Vec::new();
     let drivers = PerController::from_fn(|c| {
         let [a, b] = setup.axes.of(c);
@@ -240,7 +243,8 @@ fn park_after_a_short_ramp_ends_exactly_at_neutral_within_the_limits() {
         .arg(workspace_root().join("configs/storm.toml"))
         .arg("--config")
         .arg(&cfg)
-        .args(["--simulate", "--duration-s", "2", "--log-dir"])
+        // Real time: no homing phase (25 s at half speed), this test is about the park.
+        .args(["--simulate", "--no-home", "--duration-s", "2", "--log-dir"])
         .arg(&dir)
         .output()
         .expect("platformd runs");
@@ -322,6 +326,7 @@ fn a_zero_ramp_run_ends() {
         .and_then(|s| s.parse().ok())
         .expect("sea time in the summary");
     assert!((2.0..2.1).contains(&sea), "{stdout}");
+    assert_eq!(crate::util::audit_logs_in(&dir), 1);
 }
 
 // Issue 10.9: a tick rate without a period is bad input (exit 2), not a panic (exit 101).
@@ -402,7 +407,8 @@ fn swapped_controllers_are_refused_by_their_identity() {
             .arg(workspace_root().join("configs/calm.toml"))
             .arg("--config")
             .arg(cfg)
-            .args(["--duration-s", "0.5", "--log-dir"])
+            // Real time against separate processes: this test is about identity, not homing.
+            .args(["--no-home", "--duration-s", "0.5", "--log-dir"])
             .arg(&dir)
             .output()
             .expect("platformd runs")
@@ -419,4 +425,5 @@ fn swapped_controllers_are_refused_by_their_identity() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{out}");
     assert!(out.contains("parked at neutral"), "{out}");
+    assert!(crate::util::audit_logs_in(&dir) >= 1);
 }

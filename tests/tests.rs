@@ -8,6 +8,7 @@ mod bench_tick;
 mod cli;
 mod daemon_run;
 mod homing;
+mod log_fault;
 mod log_files;
 mod no_panic;
 mod offline;

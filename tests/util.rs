@@ -49,6 +49,9 @@ pub struct LogContents {
     pub metadata: std::collections::BTreeMap<String, std::collections::BTreeMap<String, String>>,
     pub attachments: std::collections::BTreeMap<String, Vec<u8>>,
     pub truncated: bool,
+    /// The limits audit of the run's commands ([`audit_contents`]), done on every read of a
+    /// daemon log, so every test that looks at a log it made audits it.
+    pub audit: [AxisAudit; 4],
 }
 
 /// A topic given by its `daemon::logformat::Topic` (or, in older tests, by its name).
@@ -115,6 +118,9 @@ pub fn read_log(path: &Path, tolerant: bool) -> LogContents {
             Err(_) => break,
         }
     }
+    if out.messages.iter().any(|m| m.topic == "/platform/command") {
+        out.audit = audit_contents(&out, &path.display().to_string());
+    }
     out
 }
 
@@ -159,8 +165,12 @@ pub struct AxisAudit {
 /// ratios per axis and appends them to `CARGO_TARGET_TMPDIR/limits-audit.tsv` (one line per
 /// log) so a suite run can report the worst over every log.
 pub fn audit_limits(path: &Path) -> [AxisAudit; 4] {
+    read_log(path, true).audit
+}
+
+/// [`audit_limits`] of a log already read; `name` says which in messages.
+pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
     use daemon::axes::AxisId;
-    let log = read_log(path, true);
     let text = log
         .metadata
         .get(daemon::logformat::METADATA_PLATFORM)
@@ -208,7 +218,7 @@ pub fn audit_limits(path: &Path) -> [AxisAudit; 4] {
                 prev = Some((pos, 0));
                 continue;
             }
-            let at = format!("{} tick {tick} ({phase})", path.display());
+            let at = format!("{name} tick {tick} ({phase})");
             let speed = d.abs() as f64 / lim.max_usteps_per_tick as f64;
             assert!(
                 d.abs() <= lim.max_usteps_per_tick,
@@ -236,7 +246,7 @@ pub fn audit_limits(path: &Path) -> [AxisAudit; 4] {
             prev = Some((pos, d));
         }
     }
-    let mut line = path.display().to_string();
+    let mut line = name.to_owned();
     for (a, r) in AxisId::ALL.iter().zip(&out) {
         line.push_str(&format!(
             "\t{a}\t{:.4}\t{:.4}\t{}\t{}",

@@ -110,7 +110,7 @@ impl fmt::Display for Ending {
             ),
             Ending::StoppedWhileHoming { stop } => write!(
                 f,
-                "stop request while homing: axes stopped where they are, not parked (an axis not yet homed has no trusted position to park to; stop: {stop})"
+                "stop request while homing: axes stopped where they are and disabled, not parked (an axis not yet homed has no trusted position to park to; stop: {stop})"
             ),
             Ending::ControllerFault { fault, estop } => {
                 write!(f, "fault: {fault}; emergency stop: {estop}")
@@ -123,6 +123,9 @@ impl fmt::Display for Ending {
                 f,
                 "fault: limit switch on {axis} (status 0x{status:02x}); emergency stop: {estop}"
             ),
+            Ending::LogFault { error, stop } if stop.starts_with("while homing") => {
+                write!(f, "log fault: {error}; the axes were, {stop}")
+            }
             Ending::LogFault { error, stop } => write!(
                 f,
                 "log fault: {error}; the motion was ramped out and parked ({stop})"

@@ -237,6 +237,8 @@ struct RunIo {
     next_watchdog: Duration,
     last_dropped_reported: u64,
     log_fault: Option<String>,
+    /// A log fault while homing: stop the axes at the next tick.
+    stop_now: bool,
     hook: Option<TickHook>,
 }
 
@@ -337,6 +339,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                 next_watchdog: Duration::ZERO,
                 last_dropped_reported: 0,
                 log_fault: None,
+                stop_now: false,
                 hook: None,
             },
             origin,
@@ -456,12 +459,18 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                 .notifier
                 .stopping("log fault: ramping out and parking");
             self.io.log_fault = Some(error);
-            self.life.on_soft_stop(self.tel.sea_t_s);
+            if let Change::End(_) = self.life.on_soft_stop(self.tel.sea_t_s) {
+                // While homing there is no trusted position to park to: stop at once.
+                self.io.stop_now = true;
+            }
         }
     }
 
     /// Stop requests and hang-ups since the last tick.
     fn poll_signals(&mut self, deadline: Duration) -> Result<(), Abort> {
+        if self.io.stop_now {
+            return Err(Abort::AtOnce);
+        }
         let stops = self.io.flags.stop_requests.load(Ordering::SeqCst);
         while self.io.stop_seen < stops {
             self.io.stop_seen += 1;
@@ -800,9 +809,16 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             Err(Abort::AtOnce) if self.life.phase() == Phase::Homing => {
                 self.io
                     .notifier
-                    .stopping("stop request while homing: axes stopped at once");
-                Ending::StoppedWhileHoming {
-                    stop: self.links.stop().describe(),
+                    .stopping("stopped while homing: axes stopped at once");
+                let stop = self.links.stop_and_disable().describe();
+                match self.io.log_fault.take() {
+                    Some(error) => Ending::LogFault {
+                        error,
+                        stop: format!(
+                            "while homing: stopped where they are, not parked, and disabled: {stop}"
+                        ),
+                    },
+                    None => Ending::StoppedWhileHoming { stop },
                 }
             }
             Err(Abort::AtOnce) => {
@@ -1133,6 +1149,8 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     }
     match finished {
         Ok(o) => summary.log_path = Some(o.path),
+        // The run already ended on this log fault (and says how the axes were left).
+        Err(_) if matches!(summary.ending, Ending::LogFault { .. }) => {}
         Err(e) => {
             summary.ending = Ending::LogFault {
                 error: format!("{e:#}"),
