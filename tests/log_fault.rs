@@ -81,6 +81,26 @@ fn a_full_log_disk_ramps_out_parks_disables_and_exits_4() {
     assert_eq!(partial.len(), 1, "{partial:?}");
     let log = read_log(&partial[0], true);
     assert!(log.topic("/platform/command").count() > 100);
+    // The fault table's row (docs/daemon.md): how much sea time the disk held, and what was
+    // lost after the failure (the ramp-out and the park, which went on without a record).
+    let last_s = log
+        .topic("/platform/target")
+        .last()
+        .map_or(0.0, |m| m.log_time_ns as f64 * 1e-9);
+    let first_s = log
+        .topic("/platform/target")
+        .next()
+        .map_or(0.0, |m| m.log_time_ns as f64 * 1e-9);
+    let lost = stdout
+        .split(" log records lost")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .unwrap_or("?");
+    println!(
+        "| log disk full (2 MiB tmpfs) | the tick after the logger's failed write: {:.1} s of the run on disk, then {lost} records lost (ramp-out and park), run ended at sea time {sea:.2} s | ramped out, parked at neutral, stopped and disabled: A confirmed, B confirmed | {} |",
+        last_s - first_s,
+        out.status.code().unwrap_or(-1)
+    );
     drop(disk);
     assert!(
         !mnt.join(partial[0].file_name().expect("name")).exists(),

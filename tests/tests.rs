@@ -7,6 +7,7 @@ mod util;
 mod bench_tick;
 mod cli;
 mod daemon_run;
+mod fault_table;
 mod homing;
 mod log_fault;
 mod log_files;

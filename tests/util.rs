@@ -196,7 +196,9 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
     for a in AxisId::ALL {
         let lim = stepper::planner::TickLimits::new(&setup.axes[a], setup.period).expect("limits");
         let audit = &mut out[a.index()];
-        let mut prev: Option<(i64, i64)> = None; // (position, step)
+        // (position, step); the step is unknown (None) for the first record and after lost
+        // records: the move into the first record started from a position not in the log.
+        let mut prev: Option<(i64, Option<i64>)> = None;
         for k in 0..n {
             let tick = ticks[k].json["tick"].as_u64().expect("tick");
             let skipped = ticks[k].json["skipped_before"].as_u64().unwrap_or(0);
@@ -205,17 +207,17 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
             let contiguous =
                 k > 0 && ticks[k - 1].json["tick"].as_u64().expect("tick") + 1 + skipped == tick;
             let Some((p0, d0)) = prev.filter(|_| contiguous) else {
-                prev = Some((pos, 0));
+                prev = Some((pos, None));
                 continue;
             };
             let d = pos - p0;
-            let d_prev = if skipped > 0 { 0 } else { d0 };
+            let d_prev = if skipped > 0 { Some(0) } else { d0 };
             // The tick homing ends on, the controller sets the counter to the switch position:
             // a jump of the counter, not motion.
             let homing_flag =
                 |m: &LogMessage| m.json[a.name()]["status"].as_u64().unwrap_or(0) & 0x80 != 0;
             if phase == "homing" && homing_flag(fbs[k - 1]) && !homing_flag(fbs[k]) {
-                prev = Some((pos, 0));
+                prev = Some((pos, Some(0)));
                 continue;
             }
             let at = format!("{name} tick {tick} ({phase})");
@@ -230,9 +232,13 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
             }
             if phase == "homing" {
                 // The controller's own motion; it rests at the switch when homing ends.
-                prev = Some((pos, 0));
+                prev = Some((pos, Some(0)));
                 continue;
             }
+            let Some(d_prev) = d_prev else {
+                prev = Some((pos, Some(d)));
+                continue;
+            };
             let dd = (d - d_prev).abs();
             assert!(
                 dd <= lim.max_usteps_per_tick2 + 1,
@@ -243,7 +249,7 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
             if accel > audit.accel_ratio {
                 (audit.accel_ratio, audit.accel_at) = (accel, at);
             }
-            prev = Some((pos, d));
+            prev = Some((pos, Some(d)));
         }
     }
     let mut line = name.to_owned();
