@@ -4,7 +4,8 @@
 //!
 //! `load` (profile, config) -> `setup` (validated once: axes, planners, bandwidth, reply
 //! timeouts) -> `plan` (components, scale, limit checks) -> `connect` (open ports, identify,
-//! configure, enable; positions must lie within travel) -> `move-to-start` -> `ramp-in` -> `run`
+//! configure, enable; positions must lie within travel) -> `homing` (axes with
+//! `home = "lower-switch"`, [`crate::homing`]) -> `move-to-start` -> `ramp-in` -> `run`
 //! -> `ramp-out` -> `park` -> `stop`. The transitions are [`crate::lifecycle::Lifecycle`]'s; the
 //! motion is [`crate::motion`]'s; the controllers are reached through [`crate::links::Links`]. A
 //! first stop request (SIGTERM, SIGINT, `--duration-s` reached, a log fault) ramps out and
