@@ -180,7 +180,18 @@ fn fault_table_frozen_and_killed_controllers() {
             "fault_table_frozen"
         });
         let (a, b) = (Sim::start("level,lift"), Sim::start("swing,rotary"));
-        let cfg = config(&dir, &a, &b, "");
+        // The frozen row measures the default fault_after (3); a disconnect is seen at once
+        // whatever it is, so there a loaded machine's late replies must not fault A first.
+        let cfg = config(
+            &dir,
+            &a,
+            &b,
+            if kill {
+                "[link]\nfault_after = 25\n"
+            } else {
+                ""
+            },
+        );
         let child = spawn(&cfg, &dir, &["--no-home"]);
         // Into the motion (move-to-start is instant: the simulators power up at neutral).
         std::thread::sleep(Duration::from_secs(4));
@@ -189,6 +200,11 @@ fn fault_table_frozen_and_killed_controllers() {
         } else {
             nix::sys::signal::Signal::SIGSTOP
         });
+        if !kill {
+            // Back within the daemon's 3 s of repeated ES (detection takes ~60 ms).
+            std::thread::sleep(Duration::from_millis(1500));
+            a.signal(nix::sys::signal::Signal::SIGCONT);
+        }
         let out = child.wait_with_output().expect("exits");
         let text = stdout(&out);
         assert_eq!(out.status.code(), Some(3), "{text}");
@@ -202,9 +218,6 @@ fn fault_table_frozen_and_killed_controllers() {
             )
         } else {
             let first = event_time(&log, "no valid reply").expect("a missed reply");
-            // Back after the daemon's 3 s of ES: it reads what was sent while it was frozen.
-            a.signal(nix::sys::signal::Signal::SIGCONT);
-            std::thread::sleep(Duration::from_millis(1500));
             let s = a.state();
             assert!(s.contains("ESTOP") && !s.contains("ENABLED"), "{s}");
             (
@@ -215,6 +228,9 @@ fn fault_table_frozen_and_killed_controllers() {
                 s,
             )
         };
+        if kill {
+            assert!(text.contains("A NOT confirmed"), "{text}");
+        }
         let left_b = b.state();
         assert!(
             left_b.contains("ESTOP") && !left_b.contains("ENABLED"),
@@ -230,7 +246,7 @@ fn fault_table_frozen_and_killed_controllers() {
             if kill {
                 "controller A killed (SIGKILL: port gone)"
             } else {
-                "controller A frozen (SIGSTOP), resumed after the run"
+                "controller A frozen (SIGSTOP), resumed 1.5 s later"
             },
             &detected,
             &format!("A: {left_a}; B: {left_b}; summary: {confirmed}"),
