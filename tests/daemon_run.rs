@@ -65,6 +65,9 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
         "120",
         "--log-dir",
         dir.to_str().unwrap_or_default(),
+        // Every tick here is planned by the daemon (the feedback checks below follow the
+        // commands); homing, where the controllers move on their own, is tests/homing.rs's.
+        "--no-home",
     ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(

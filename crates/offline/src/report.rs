@@ -379,7 +379,19 @@ fn std_error(v: &[f64]) -> f64 {
 
 /// The per-axis results of `log`.
 pub fn axis_results(log: &RunLog) -> [AxisResult; 4] {
-    let full = aligned(log);
+    // Tracking is judged in the motion phases, as the run's summary does: while homing the
+    // controllers move on their own, and move-to-start and park aim at neutral from wherever
+    // the axes are (after homing, from the lower switch), so target minus feedback there is
+    // the distance still to go, not an error.
+    let full: Vec<_> = aligned(log)
+        .into_iter()
+        .filter(|r| {
+            matches!(
+                r.0.phase,
+                Some(Phase::RampIn | Phase::Run | Phase::RampOut) | None
+            )
+        })
+        .collect();
     std::array::from_fn(|i| {
         let run: Vec<_> = full
             .iter()
