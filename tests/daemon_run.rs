@@ -64,6 +64,9 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
         "120",
         "--log-dir",
         dir.to_str().unwrap_or_default(),
+        // Every tick here is planned by the daemon (the feedback checks below follow the
+        // commands); homing, where the controllers move on their own, is tests/homing.rs's.
+        "--no-home",
     ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -214,6 +217,8 @@ fn spawn_real_time(dir: &Path, config: &Path) -> Child {
             "--config",
             config.to_str().unwrap_or_default(),
             "--simulate",
+            // Real time: the signals are about the motion, not the 25 s of homing first.
+            "--no-home",
             "--log-dir",
             dir.to_str().unwrap_or_default(),
         ])
@@ -465,6 +470,8 @@ fn injected_faults_end_as_documented() {
             dir.to_str().unwrap_or_default(),
             "--inject-fault",
             fault,
+            // The faults are injected 5 s into the motion, not into homing.
+            "--no-home",
         ]);
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert_eq!(out.status.code(), Some(code), "{fault}: {stdout}");

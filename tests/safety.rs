@@ -6,7 +6,7 @@
 use crate::util::{files_ending, platformd_bin, pty_lock, read_log, temp_dir, workspace_root};
 use daemon::axes::{AxisId, ControllerId, PerController};
 use daemon::config::Config;
-use daemon::log::{Logger, Phase, RunInfo};
+use daemon::log::{Logger, Phase};
 use daemon::logformat::Topic;
 use daemon::outcome::Ending;
 use daemon::runner::{ConnectError, Peers, Runner, StopFlags, open_drivers};
@@ -17,12 +17,9 @@ use std::process::Command;
 use std::sync::Arc;
 use std::time::Duration;
 use stepper::clock::ManualClock;
-use stepper::controller::Controller;
-use stepper::driver::NativeDriver;
 use stepper::planner::TickLimits;
 use stepper::protocol::AxisStatus;
-use stepper::transport::SerialTransport;
-use stepper::virtual_controller::{Fault, VirtualConfig, VirtualController};
+use stepper::virtual_controller::Fault;
 
 fn plan_and_setup() -> (daemon::run_plan::RunPlan, Setup, Config) {
     let profile = daemon::profile::Profile::load(&workspace_root().join("configs/storm.toml"))
@@ -33,17 +30,7 @@ fn plan_and_setup() -> (daemon::run_plan::RunPlan, Setup, Config) {
 }
 
 fn logger(name: &str, plan: &daemon::run_plan::RunPlan) -> Logger {
-    let info = RunInfo {
-        profile_name: name.into(),
-        profile_text: plan.profile.text.clone(),
-        config_text: String::new(),
-        seed: 7,
-        plan_json: "{}".into(),
-        start_unix_ns: 0,
-        tick_hz: 50.0,
-        mode: "simulate-fast",
-    };
-    Logger::start(&temp_dir(name), info, 100_000, true).expect("logger")
+    crate::util::test_logger(name, plan).0
 }
 
 /// The real runner on a manual clock against virtual controllers over ptys (no line pacing:
@@ -178,24 +165,17 @@ fn resuming_after_a_gap_starts_from_rest_within_the_acceleration_limit() {
 #[test]
 fn a_start_outside_travel_is_refused() {
     let _pty = pty_lock();
-    let (_, setup, _) = plan_and_setup();
+    let (_, mut setup, _) = plan_and_setup();
+    // Trusted counters (--no-home): a homed axis's counter is made true by homing instead
+    // (tests/homing.rs), so only an axis that is not homed is refused here.
+    setup.homing = daemon::homing::Homing::none();
     let clock = ManualClock::new();
-    let mut vcs = Vec::new();
-    let drivers = PerController::from_fn(|c| {
-        let [a, b] = setup.axes.of(c);
-        let mut cfg = VirtualConfig::for_axes(&format!("sim-{}", c.key()), a, b);
+    let (drivers, _controllers) = crate::util::virtual_drivers(&setup, &clock, |c, cfg| {
         if c == ControllerId::A {
             // The lift sits 10 mm above its travel (800 microsteps per mm).
             cfg.axes[1].counter_start_usteps = 85 * 800;
             cfg.axes[1].physical_start_usteps = 85 * 800;
         }
-        let (vc, master) = VirtualController::on_pty_pair(cfg).expect("virtual controller");
-        vcs.push(vc);
-        NativeDriver::new(Controller::with_clock(
-            SerialTransport::from_port(Box::new(master)),
-            setup.links[c].link,
-            Arc::new(clock.clone()),
-        ))
     });
     let (plan, _, _) = plan_and_setup();
     let log = logger("safety_travel", &plan);
@@ -243,7 +223,8 @@ fn park_after_a_short_ramp_ends_exactly_at_neutral_within_the_limits() {
         .arg(workspace_root().join("configs/storm.toml"))
         .arg("--config")
         .arg(&cfg)
-        .args(["--simulate", "--duration-s", "2", "--log-dir"])
+        // Real time: no homing phase (25 s at half speed), this test is about the park.
+        .args(["--simulate", "--no-home", "--duration-s", "2", "--log-dir"])
         .arg(&dir)
         .output()
         .expect("platformd runs");
@@ -325,6 +306,7 @@ fn a_zero_ramp_run_ends() {
         .and_then(|s| s.parse().ok())
         .expect("sea time in the summary");
     assert!((2.0..2.1).contains(&sea), "{stdout}");
+    assert_eq!(crate::util::audit_logs_in(&dir), 1);
 }
 
 // Issue 10.9: a tick rate without a period is bad input (exit 2), not a panic (exit 101).
@@ -405,7 +387,8 @@ fn swapped_controllers_are_refused_by_their_identity() {
             .arg(workspace_root().join("configs/calm.toml"))
             .arg("--config")
             .arg(cfg)
-            .args(["--duration-s", "0.5", "--log-dir"])
+            // Real time against separate processes: this test is about identity, not homing.
+            .args(["--no-home", "--duration-s", "0.5", "--log-dir"])
             .arg(&dir)
             .output()
             .expect("platformd runs")
@@ -422,4 +405,5 @@ fn swapped_controllers_are_refused_by_their_identity() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{out}");
     assert!(out.contains("parked at neutral"), "{out}");
+    assert!(crate::util::audit_logs_in(&dir) >= 1);
 }

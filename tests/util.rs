@@ -49,6 +49,9 @@ pub struct LogContents {
     pub metadata: std::collections::BTreeMap<String, std::collections::BTreeMap<String, String>>,
     pub attachments: std::collections::BTreeMap<String, Vec<u8>>,
     pub truncated: bool,
+    /// The limits audit of the run's commands ([`audit_contents`]), done on every read of a
+    /// daemon log, so every test that looks at a log it made audits it.
+    pub audit: [AxisAudit; 4],
 }
 
 impl LogContents {
@@ -97,6 +100,9 @@ pub fn read_log(path: &Path, tolerant: bool) -> LogContents {
             Err(_) => break,
         }
     }
+    if out.messages.iter().any(|m| m.topic == "/platform/command") {
+        out.audit = audit_contents(&out, &path.display().to_string());
+    }
     out
 }
 
@@ -112,4 +118,205 @@ pub fn files_ending(dir: &Path, suffix: &str) -> Vec<PathBuf> {
         .unwrap_or_default();
     v.sort();
     v
+}
+
+/// The worst of one axis in a limits audit: ratios of the largest step per tick to the speed
+/// limit's `D` and of the largest change of step to the acceleration limit's `A` (microsteps
+/// per tick and per tick^2, `stepper::planner::TickLimits`), and where they were.
+#[derive(Debug, Clone, Default)]
+pub struct AxisAudit {
+    pub speed_ratio: f64,
+    pub accel_ratio: f64,
+    pub speed_at: String,
+    pub accel_at: String,
+}
+
+/// The limits audit of issue 10: in the log at `path`, every axis's commanded microsteps per
+/// tick (`/platform/command`) stay within the speed limit (`|d| <= D`) and their change from
+/// one tick to the next within the acceleration limit plus one microstep per tick^2 of
+/// quantisation (`|d - d_prev| <= A + 1`), in every phase: move-to-start, ramps, run, park, and
+/// the first tick after a gap (`/tick` `skipped_before > 0`: the controllers rested during the
+/// gap, so the step counts from rest). During homing the controller runs to its switch on its
+/// own at the homing speed (`HM`: the daemon commands nothing, the record's command is the
+/// reported position): its speed is checked (except on the tick homing ends, when the counter
+/// is set to the switch position), its start and its stop at the switch are steps in
+/// speed that no host planner shapes (as on GRBL), so the acceleration check restarts from rest
+/// after homing. Records lost from the logger's queue (a gap in `/tick` `tick` not explained by
+/// skipped ticks) restart the check from the next pair. The limits come from the platform
+/// config stored in the log itself. Panics (fails the test) on any violation; returns the worst
+/// ratios per axis and appends them to `CARGO_TARGET_TMPDIR/limits-audit.tsv` (one line per
+/// log) so a suite run can report the worst over every log.
+pub fn audit_limits(path: &Path) -> [AxisAudit; 4] {
+    read_log(path, true).audit
+}
+
+/// [`audit_limits`] of a log already read; `name` says which in messages.
+pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
+    use daemon::axes::AxisId;
+    let text = log
+        .metadata
+        .get(daemon::logformat::METADATA_PLATFORM)
+        .and_then(|m| m.get(daemon::logformat::METADATA_TEXT_KEY))
+        .cloned()
+        .unwrap_or_default();
+    let config = if text.is_empty() {
+        daemon::config::Config::builtin()
+    } else {
+        daemon::config::Config::parse(Path::new("(log)"), &text).expect("the log's config")
+    };
+    let setup = daemon::setup::Setup::new(&config).expect("the log's setup");
+    let cmds: Vec<&LogMessage> = log
+        .topic(daemon::logformat::Topic::PlatformCommand)
+        .collect();
+    let targets: Vec<&LogMessage> = log
+        .topic(daemon::logformat::Topic::PlatformTarget)
+        .collect();
+    let ticks: Vec<&LogMessage> = log.topic(daemon::logformat::Topic::Tick).collect();
+    let fbs: Vec<&LogMessage> = log
+        .topic(daemon::logformat::Topic::PlatformFeedback)
+        .collect();
+    let n = cmds
+        .len()
+        .min(targets.len())
+        .min(ticks.len())
+        .min(fbs.len());
+    let mut out: [AxisAudit; 4] = Default::default();
+    for a in AxisId::ALL {
+        let lim = stepper::planner::TickLimits::new(&setup.axes[a], setup.period).expect("limits");
+        let audit = &mut out[a.index()];
+        // (position, step); the step is unknown (None) for the first record and after lost
+        // records: the move into the first record started from a position not in the log.
+        let mut prev: Option<(i64, Option<i64>)> = None;
+        for k in 0..n {
+            let tick = ticks[k].json["tick"].as_u64().expect("tick");
+            let skipped = ticks[k].json["skipped_before"].as_u64().unwrap_or(0);
+            let phase = targets[k].json["phase"].as_str().unwrap_or("").to_owned();
+            let pos = cmds[k].json[a.name()]["usteps"].as_i64().expect("usteps");
+            let contiguous =
+                k > 0 && ticks[k - 1].json["tick"].as_u64().expect("tick") + 1 + skipped == tick;
+            let Some((p0, d0)) = prev.filter(|_| contiguous) else {
+                prev = Some((pos, None));
+                continue;
+            };
+            let d = pos - p0;
+            let d_prev = if skipped > 0 { Some(0) } else { d0 };
+            // The tick homing ends on, the controller sets the counter to the switch position:
+            // a jump of the counter, not motion.
+            let homing_flag =
+                |m: &LogMessage| m.json[a.name()]["status"].as_u64().unwrap_or(0) & 0x80 != 0;
+            if phase == "homing" && homing_flag(fbs[k - 1]) && !homing_flag(fbs[k]) {
+                prev = Some((pos, Some(0)));
+                continue;
+            }
+            let at = format!("{name} tick {tick} ({phase})");
+            let speed = d.abs() as f64 / lim.max_usteps_per_tick as f64;
+            assert!(
+                d.abs() <= lim.max_usteps_per_tick,
+                "{a}: {d} microsteps in one tick > {} at {at}",
+                lim.max_usteps_per_tick
+            );
+            if speed > audit.speed_ratio {
+                (audit.speed_ratio, audit.speed_at) = (speed, at.clone());
+            }
+            if phase == "homing" {
+                // The controller's own motion; it rests at the switch when homing ends.
+                prev = Some((pos, Some(0)));
+                continue;
+            }
+            let Some(d_prev) = d_prev else {
+                prev = Some((pos, Some(d)));
+                continue;
+            };
+            let dd = (d - d_prev).abs();
+            assert!(
+                dd <= lim.max_usteps_per_tick2 + 1,
+                "{a}: step changed by {dd} microsteps/tick^2 > {} + 1 at {at}",
+                lim.max_usteps_per_tick2
+            );
+            let accel = dd as f64 / lim.max_usteps_per_tick2 as f64;
+            if accel > audit.accel_ratio {
+                (audit.accel_ratio, audit.accel_at) = (accel, at);
+            }
+            prev = Some((pos, Some(d)));
+        }
+    }
+    let mut line = name.to_owned();
+    for (a, r) in AxisId::ALL.iter().zip(&out) {
+        line.push_str(&format!(
+            "\t{a}\t{:.4}\t{:.4}\t{}\t{}",
+            r.speed_ratio, r.accel_ratio, r.speed_at, r.accel_at
+        ));
+    }
+    line.push('\n');
+    use std::io::Write;
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(Path::new(env!("CARGO_TARGET_TMPDIR")).join("limits-audit.tsv"))
+    {
+        let _ = f.write_all(line.as_bytes());
+    }
+    out
+}
+
+/// [`audit_limits`] on every complete `.mcap` log in `dir` (and its `.mcap.partial` files);
+/// the number of logs audited.
+pub fn audit_logs_in(dir: &Path) -> usize {
+    let mut logs = files_ending(dir, ".mcap");
+    logs.extend(files_ending(dir, ".mcap.partial"));
+    for l in &logs {
+        audit_limits(l);
+    }
+    logs.len()
+}
+
+/// Native drivers for both controllers of `setup`, over pty pairs, against virtual controllers
+/// on `clock` (no line pacing: they share the loop's simulated time), each driver timed on the
+/// same clock; `tweak` adjusts each controller's config (start positions, ceilings) before it
+/// starts. Returns the drivers and the controllers (kept alive by the caller).
+pub fn virtual_drivers(
+    setup: &daemon::setup::Setup,
+    clock: &stepper::clock::ManualClock,
+    mut tweak: impl FnMut(daemon::axes::ControllerId, &mut stepper::virtual_controller::VirtualConfig),
+) -> (
+    daemon::axes::PerController<Box<dyn stepper::driver::Driver + Send>>,
+    Vec<stepper::virtual_controller::VirtualController>,
+) {
+    use stepper::virtual_controller::{VirtualConfig, VirtualController};
+    let mut controllers = Vec::new();
+    let drivers = daemon::axes::PerController::from_fn(|c| {
+        let [a, b] = setup.axes.of(c);
+        let mut cfg = VirtualConfig::for_axes(&daemon::sim::Simulation::name(c), a, b);
+        cfg.clock = std::sync::Arc::new(clock.clone());
+        tweak(c, &mut cfg);
+        let (ctl, master) = VirtualController::on_pty_pair(cfg).expect("virtual controller");
+        controllers.push(ctl);
+        let driver: Box<dyn stepper::driver::Driver + Send> = Box::new(
+            stepper::driver::NativeDriver::new(stepper::controller::Controller::with_clock(
+                stepper::transport::SerialTransport::from_port(Box::new(master)),
+                setup.links[c].link,
+                std::sync::Arc::new(clock.clone()),
+            )),
+        );
+        driver
+    });
+    (drivers, controllers)
+}
+
+/// A logger on simulated time for a library-level run named `name`, in a fresh temp dir (also
+/// returned).
+pub fn test_logger(name: &str, plan: &daemon::run_plan::RunPlan) -> (daemon::log::Logger, PathBuf) {
+    let info = daemon::log::RunInfo {
+        profile_name: name.into(),
+        profile_text: plan.profile.text.clone(),
+        config_text: String::new(),
+        seed: 7,
+        plan_json: "{}".into(),
+        start_unix_ns: 0,
+        tick_hz: 50.0,
+        mode: "simulate-fast",
+    };
+    let dir = temp_dir(name);
+    let logger = daemon::log::Logger::start(&dir, info, 100_000, true).expect("logger");
+    (logger, dir)
 }
