@@ -5,7 +5,9 @@
 use crate::axes::{ControllerId, PerAxis, PerController};
 use std::time::Duration;
 use stepper::axis::Axis;
-use stepper::driver::{Driver, DriverError, DriverKind, TickReply, estop_until_confirmed};
+use stepper::driver::{
+    ControllerReport, Driver, DriverError, DriverKind, TickReply, estop_until_confirmed,
+};
 use stepper::protocol::{AxisMove, Feedback};
 
 /// A driver call that failed, with the controller it failed on.
@@ -90,6 +92,16 @@ impl<D: Driver> Links<D> {
             })?;
         }
         Ok(replies)
+    }
+
+    /// The status report each driver took since the last call, in [`ControllerId::ALL`]
+    /// order (polled controllers: GRBL; the native driver has none). Allocation-free.
+    pub fn take_reports(&mut self) -> [Option<ControllerReport>; 2] {
+        let mut out = [None; 2];
+        for ((_, d), o) in self.drivers.iter_mut().zip(out.iter_mut()) {
+            *o = d.take_report();
+        }
+        out
     }
 
     /// Positions now, waiting for both answers.

@@ -31,7 +31,7 @@
 //! - **Faults are visible.** When the logger thread cannot write, [`LogSender::failure`] holds
 //!   the error text (and [`LogSender::failed`] turns true) for the run to print.
 
-use crate::axes::AxisId;
+use crate::axes::{AxisId, ControllerId};
 use crate::input::InputError;
 use crate::logformat::{
     ATTACHMENT_PLAN, ATTACHMENT_PLAN_MEDIA_TYPE, EventMsg, MCAP_PROFILE, MESSAGE_ENCODING,
@@ -630,6 +630,8 @@ struct Writer {
     path: PathBuf,
     /// Channel id per topic, indexed by `Topic as usize`.
     channels: [u16; Topic::ALL.len()],
+    /// Channel of each controller's status topic, added with its first report.
+    status_channels: [Option<u16>; 2],
     start_unix_ns: u64,
     seq: u32,
     messages: u64,
@@ -666,6 +668,7 @@ impl Writer {
             mcap,
             path: path.to_owned(),
             channels,
+            status_channels: [None; 2],
             start_unix_ns: info.start_unix_ns,
             seq: 0,
             messages: 0,
@@ -719,11 +722,38 @@ impl Writer {
     }
 
     fn put(&mut self, topic: Topic, log_ns: u64, value: &impl Serialize) -> Result<(), LogError> {
+        self.put_on(self.channels[topic as usize], log_ns, value)
+    }
+
+    /// The channel of controller `c`'s status topic, added now if this is its first report.
+    fn status_channel(&mut self, c: ControllerId) -> Result<u16, LogError> {
+        if let Some(id) = self.status_channels[c.index()] {
+            return Ok(id);
+        }
+        let t = Topic::controller_status(c);
+        let schema = self
+            .mcap
+            .add_schema(t.schema_name(), SCHEMA_ENCODING, &t.schema_bytes())
+            .map_err(|e| self.err(e))?;
+        let id = self
+            .mcap
+            .add_channel(schema, t.name(), MESSAGE_ENCODING, &BTreeMap::new())
+            .map_err(|e| self.err(e))?;
+        self.status_channels[c.index()] = Some(id);
+        Ok(id)
+    }
+
+    fn put_on(
+        &mut self,
+        channel_id: u16,
+        log_ns: u64,
+        value: &impl Serialize,
+    ) -> Result<(), LogError> {
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, value).map_err(LogError::Encode)?;
         self.seq = self.seq.wrapping_add(1);
         let header = MessageHeader {
-            channel_id: self.channels[topic as usize],
+            channel_id,
             sequence: self.seq,
             log_time: log_ns,
             publish_time: log_ns,
@@ -794,6 +824,12 @@ impl Writer {
         self.put(Topic::Tick, ns, &r.tick_timing())?;
         for tf in r.transforms(ns) {
             self.put(Topic::Tf, ns, &tf)?;
+        }
+        for c in ControllerId::ALL {
+            if let Some(m) = r.controller_status(c) {
+                let id = self.status_channel(c)?;
+                self.put_on(id, ns, &m)?;
+            }
         }
         Ok(())
     }

@@ -22,9 +22,12 @@
 //! | `/tf` | `foxglove.FrameTransform` | [`FrameTransformMsg`] | `world` -> `ship` and `lab` -> `platform`, two per tick |
 //! | `/terminal/link` | `platformd.TerminalLink` | [`TerminalLinkMsg`] | the terminal's link status as it arrived (only with a `[terminal]`) |
 //! | `/campaign/segment` | `platformd.CampaignSegment` | [`CampaignSegmentMsg`] | a campaign segment's start or end (only in a campaign) |
+//! | `/controller/a/status`, `/controller/b/status` | `platformd.ControllerStatus` | [`ControllerStatusMsg`] | each status report of a polled controller (GRBL): state, buffers, positions, lag, following error in mm or deg |
 //!
 //! [`Topic::ALL`] are the topics every run writes; [`Topic::OPTIONAL`] the two a run writes
-//! only with a terminal or a campaign (`docs/terminal.md`).
+//! only with a terminal or a campaign (`docs/terminal.md`); [`Topic::CONTROLLER_STATUS`] the
+//! two a run writes for a controller whose driver polls its status (GRBL, `docs/controllers.md`),
+//! their channels added with the first report.
 //!
 //! Messages are JSON (`json` message encoding) described by JSON Schema draft 2020-12
 //! (`jsonschema` schema encoding). Every schema lists all its fields as `required` and sets
@@ -47,7 +50,7 @@
 //! [`METADATA_RECOVERED`] in a log rebuilt by `platformd recover`. The attachment
 //! [`ATTACHMENT_PLAN`] holds the plan as JSON.
 
-use crate::axes::{AxisId, PerAxis};
+use crate::axes::{AxisId, ControllerId, PerAxis};
 use crate::lifecycle::Phase;
 use crate::terminal::{LinkState, LinkStatus};
 use serde::de::{self, MapAccess, Visitor};
@@ -56,6 +59,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::fmt;
+use stepper::driver::ControllerReport;
 use wave::{DOF_COUNT, ShipMotion};
 
 /// Message encoding of every channel.
@@ -114,6 +118,10 @@ pub enum Topic {
     TerminalLink,
     /// `/campaign/segment`: [`CampaignSegmentMsg`] (only in a campaign).
     CampaignSegment,
+    /// `/controller/a/status`: [`ControllerStatusMsg`] (only for a polled controller).
+    ControllerAStatus,
+    /// `/controller/b/status`: [`ControllerStatusMsg`] (only for a polled controller).
+    ControllerBStatus,
 }
 
 impl Topic {
@@ -134,6 +142,15 @@ impl Topic {
     /// [`Topic::ALL`]'s.
     pub const OPTIONAL: [Topic; 2] = [Topic::TerminalLink, Topic::CampaignSegment];
 
+    /// The status reports of a controller whose driver polls it (GRBL), per controller; their
+    /// channels are added with the first report.
+    pub const CONTROLLER_STATUS: [Topic; 2] = [Topic::ControllerAStatus, Topic::ControllerBStatus];
+
+    /// The status topic of controller `c`.
+    pub fn controller_status(c: ControllerId) -> Topic {
+        Topic::CONTROLLER_STATUS[c.index()]
+    }
+
     /// The channel's topic name.
     pub fn name(self) -> &'static str {
         match self {
@@ -147,6 +164,8 @@ impl Topic {
             Topic::Tf => "/tf",
             Topic::TerminalLink => "/terminal/link",
             Topic::CampaignSegment => "/campaign/segment",
+            Topic::ControllerAStatus => "/controller/a/status",
+            Topic::ControllerBStatus => "/controller/b/status",
         }
     }
 
@@ -155,6 +174,7 @@ impl Topic {
         Topic::ALL
             .into_iter()
             .chain(Topic::OPTIONAL)
+            .chain(Topic::CONTROLLER_STATUS)
             .find(|t| t.name() == name)
     }
 
@@ -171,6 +191,7 @@ impl Topic {
             Topic::Tf => "foxglove.FrameTransform",
             Topic::TerminalLink => "platformd.TerminalLink",
             Topic::CampaignSegment => "platformd.CampaignSegment",
+            Topic::ControllerAStatus | Topic::ControllerBStatus => "platformd.ControllerStatus",
         }
     }
 
@@ -311,6 +332,7 @@ impl Topic {
                     ("profile", string("the segment's profile name")),
                 ],
             ),
+            Topic::ControllerAStatus | Topic::ControllerBStatus => controller_status_schema(),
         }
     }
 
@@ -410,6 +432,112 @@ fn ship_motion_schema() -> Value {
             ("pitch_rad_s", num("pitch rate, rad/s")),
             ("yaw_rad_s", num("yaw rate, rad/s")),
             ("sea_t_s", num("sea time, s (0 when the ramp-in starts)")),
+        ],
+    )
+}
+
+fn nullable_uint(description: &str) -> Value {
+    json!({"type": ["integer", "null"], "minimum": 0, "description": description})
+}
+
+fn controller_status_schema() -> Value {
+    let axis = with(
+        object(vec![
+            (
+                "axis",
+                json!({"type": "string", "enum": AxisId::ALL.map(AxisId::name), "description": "the platform axis in this slot"}),
+            ),
+            (
+                "unit",
+                json!({"type": "string", "enum": ["mm", "deg"], "description": "unit of the positions: mm (linear axis) or deg (angular axis, GRBL's \"mm\")"}),
+            ),
+            (
+                "machine_position",
+                num("GRBL machine position (MPos), mm or deg"),
+            ),
+            (
+                "position",
+                num("platform position: machine position minus the work offset (G92), mm or deg"),
+            ),
+            (
+                "following_error",
+                nullable_num(
+                    "target at the report's time minus position, mm or deg (null: not streaming)",
+                ),
+            ),
+        ]),
+        &[("description", "one axis of the controller, in slot order")],
+    );
+    schema_root(
+        "platformd.ControllerStatus",
+        "One status report of a polled controller (GRBL `?`) with the lag and following error the driver derived from it",
+        vec![
+            ("driver", string("the controller's driver (grbl)")),
+            (
+                "report",
+                json!({"type": "integer", "minimum": 1, "description": "reports parsed on this link so far, this one included (a gap: a report superseded within one tick)"}),
+            ),
+            (
+                "t_s",
+                num(
+                    "clock time the report describes (when its poll was sent), s, on the time base of /tick's deadline_ns",
+                ),
+            ),
+            (
+                "state",
+                string("the controller's state as it names it (Idle, Run, Jog, Hold, Alarm, ...)"),
+            ),
+            (
+                "planner_blocks_free",
+                nullable_uint("free planner blocks (GRBL Bf, of 15; null: not reported)"),
+            ),
+            (
+                "rx_bytes_free",
+                nullable_uint(
+                    "free bytes of the receive buffer (GRBL Bf, of 128; null: not reported)",
+                ),
+            ),
+            (
+                "in_flight_bytes",
+                uint("bytes sent and not yet answered (character counting)", None),
+            ),
+            (
+                "feed_per_min",
+                nullable_num("the controller's feed, mm/min or deg/min (null: not reported)"),
+            ),
+            (
+                "lag_s",
+                nullable_num("smoothed lag estimate after this report, s (null: not yet measured)"),
+            ),
+            (
+                "lag_raw_s",
+                nullable_num(
+                    "this report's own lag, s (null: the stream moved too little to tell)",
+                ),
+            ),
+            (
+                "feed_scale",
+                num("feed scale of the lag controller after this report (1: as planned)"),
+            ),
+            (
+                "reports_unparsed",
+                uint(
+                    "status reports on this link that did not parse, so far",
+                    None,
+                ),
+            ),
+            ("errors", uint("error:N answers on this link so far", None)),
+            (
+                "segments_skipped",
+                uint(
+                    "segments left out so far because the receive buffer was full",
+                    None,
+                ),
+            ),
+            (
+                "axes",
+                json!({"type": "array", "items": axis, "minItems": 2, "maxItems": 2, "description": "the controller's two axes in slot order"}),
+            ),
         ],
     )
 }
@@ -682,11 +810,43 @@ pub struct TickRecord {
     pub missed_total: u64,
     /// Ticks skipped just before this one.
     pub skipped_before: u64,
+    /// Per controller ([`ControllerId::ALL`] order), the status report its driver took in this
+    /// tick, if any (a polled controller: GRBL).
+    pub controllers: [Option<ControllerReport>; 2],
 }
 
 impl TickRecord {
     fn axis(&self, a: AxisId) -> &AxisRecord {
         &self.axes[a.index()]
+    }
+
+    /// The `/controller/X/status` message of controller `c`, if it reported in this tick.
+    pub fn controller_status(&self, c: ControllerId) -> Option<ControllerStatusMsg> {
+        let r = self.controllers[c.index()]?;
+        let axes = c.axes();
+        Some(ControllerStatusMsg {
+            driver: "grbl".into(),
+            report: r.n,
+            t_s: r.t_s,
+            state: r.state.into(),
+            planner_blocks_free: r.planner_blocks_free,
+            rx_bytes_free: r.rx_bytes_free,
+            in_flight_bytes: r.in_flight_bytes,
+            feed_per_min: r.feed_per_min,
+            lag_s: r.lag_s,
+            lag_raw_s: r.lag_raw_s,
+            feed_scale: r.feed_scale,
+            reports_unparsed: r.reports_unparsed,
+            errors: r.errors,
+            segments_skipped: r.segments_skipped,
+            axes: [0, 1].map(|i| ControllerAxisMsg {
+                axis: axes[i].name().into(),
+                unit: r.units[i].into(),
+                machine_position: r.machine_position[i],
+                position: r.position[i],
+                following_error: r.following_error.map(|f| f[i]),
+            }),
+        })
     }
 
     /// The `/ship/motion` message.
@@ -1218,6 +1378,57 @@ mod link_state_serde {
     }
 }
 
+/// One axis of a [`ControllerStatusMsg`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerAxisMsg {
+    /// The platform axis (`level`, `lift`, `swing`, `rotary`).
+    pub axis: String,
+    /// `mm` or `deg`.
+    pub unit: String,
+    /// GRBL machine position (MPos), mm or deg.
+    pub machine_position: f64,
+    /// Platform position (machine position minus the G92 work offset), mm or deg.
+    pub position: f64,
+    /// Target at the report's time minus `position`, mm or deg; None when not streaming.
+    pub following_error: Option<f64>,
+}
+
+/// `/controller/a/status`, `/controller/b/status`: one status report of a polled controller
+/// ([`ControllerReport`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerStatusMsg {
+    /// The driver (`grbl`).
+    pub driver: String,
+    /// Reports parsed on this link so far, this one included.
+    pub report: u64,
+    /// Clock time the report describes, s (the time base of [`TickMsg::deadline_ns`]).
+    pub t_s: f64,
+    /// The controller's state (`Idle`, `Jog`, ...).
+    pub state: String,
+    /// Free planner blocks.
+    pub planner_blocks_free: Option<u16>,
+    /// Free receive-buffer bytes.
+    pub rx_bytes_free: Option<u16>,
+    /// Bytes awaiting an answer.
+    pub in_flight_bytes: u32,
+    /// Feed, units/min.
+    pub feed_per_min: Option<f64>,
+    /// Smoothed lag, s.
+    pub lag_s: Option<f64>,
+    /// This report's own lag, s.
+    pub lag_raw_s: Option<f64>,
+    /// Feed scale of the lag controller.
+    pub feed_scale: f64,
+    /// Unparsed reports so far.
+    pub reports_unparsed: u64,
+    /// `error:N` answers so far.
+    pub errors: u64,
+    /// Segments left out so far.
+    pub segments_skipped: u64,
+    /// The two axes in slot order.
+    pub axes: [ControllerAxisMsg; 2],
+}
+
 /// `/terminal/link`: one link status record ([`LinkStatus`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TerminalLinkMsg {
@@ -1311,6 +1522,9 @@ pub enum Message {
     TerminalLink(TerminalLinkMsg),
     /// `/campaign/segment`.
     CampaignSegment(CampaignSegmentMsg),
+    /// `/controller/a/status` or `/controller/b/status`, with its controller (boxed: the
+    /// largest message by far, and the rarest).
+    ControllerStatus(ControllerId, Box<ControllerStatusMsg>),
 }
 
 impl Message {
@@ -1328,6 +1542,12 @@ impl Message {
             Topic::Tf => Message::Tf(serde_json::from_slice(data)?),
             Topic::TerminalLink => Message::TerminalLink(serde_json::from_slice(data)?),
             Topic::CampaignSegment => Message::CampaignSegment(serde_json::from_slice(data)?),
+            Topic::ControllerAStatus => {
+                Message::ControllerStatus(ControllerId::A, Box::new(serde_json::from_slice(data)?))
+            }
+            Topic::ControllerBStatus => {
+                Message::ControllerStatus(ControllerId::B, Box::new(serde_json::from_slice(data)?))
+            }
         })
     }
 
@@ -1344,6 +1564,7 @@ impl Message {
             Message::Tf(_) => Topic::Tf,
             Message::TerminalLink(_) => Topic::TerminalLink,
             Message::CampaignSegment(_) => Topic::CampaignSegment,
+            Message::ControllerStatus(c, _) => Topic::controller_status(*c),
         }
     }
 }
@@ -1498,6 +1719,25 @@ mod tests {
             a.feedback_usteps = -(i as i64);
             a.status = i as u8;
         }
+        r.controllers[1] = Some(ControllerReport {
+            n: 12,
+            t_s: 3.25,
+            state: "Jog",
+            planner_blocks_free: Some(9),
+            rx_bytes_free: None,
+            in_flight_bytes: 72,
+            feed_per_min: Some(640.0),
+            units: ["mm", "deg"],
+            machine_position: [10.5, -3.25],
+            position: [-4.5, 356.75],
+            following_error: Some([0.012, -0.5]),
+            lag_raw_s: None,
+            lag_s: Some(0.52),
+            feed_scale: 0.97,
+            reports_unparsed: 1,
+            errors: 0,
+            segments_skipped: 3,
+        });
         r
     }
 
@@ -1527,6 +1767,10 @@ mod tests {
             (Topic::Events, v(&EventMsg::new(5, Level::Warning, "w"))),
             (Topic::Tf, v(&tf[0])),
             (Topic::Tf, v(&tf[1])),
+            (
+                Topic::ControllerBStatus,
+                v(&r.controller_status(ControllerId::B).expect("B reported")),
+            ),
             (
                 Topic::TerminalLink,
                 v(&TerminalLinkMsg::new(&LinkStatus {
@@ -1600,11 +1844,19 @@ mod tests {
                 Message::Tf(x) => serde_json::to_value(x),
                 Message::TerminalLink(x) => serde_json::to_value(x),
                 Message::CampaignSegment(x) => serde_json::to_value(x),
+                Message::ControllerStatus(_, x) => serde_json::to_value(x),
             }
             .unwrap_or_default();
             assert_eq!(back, v, "{topic}");
         }
         let r = record();
+        assert_eq!(r.controller_status(ControllerId::A), None);
+        let b = r.controller_status(ControllerId::B).expect("B reported");
+        assert_eq!(
+            (b.axes[0].axis.as_str(), b.axes[1].axis.as_str()),
+            ("swing", "rotary")
+        );
+        assert_eq!(b.axes[1].following_error, Some(-0.5));
         assert_eq!(r.ship_motion().position(), r.ship.position);
         assert_eq!(r.ship_motion().velocity(), r.ship.velocity);
     }
@@ -1641,7 +1893,11 @@ mod tests {
 
     #[test]
     fn topics_and_levels() {
-        for t in Topic::ALL.into_iter().chain(Topic::OPTIONAL) {
+        for t in Topic::ALL
+            .into_iter()
+            .chain(Topic::OPTIONAL)
+            .chain(Topic::CONTROLLER_STATUS)
+        {
             assert_eq!(Topic::from_name(t.name()), Some(t));
             assert_eq!(t.schema()["title"], t.schema_name());
         }

@@ -498,6 +498,8 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         let replies = self
             .links
             .exchange(&self.planners.moves(&feedback, self.setup.period))?;
+        // A polled controller's status report (GRBL) goes into the log with this tick.
+        self.tel.record.controllers = self.links.take_reports();
         self.take_replies(&replies, deadline)?;
         let axes = &self.setup.axes;
         if let Some(ep) = self.tel.axes(

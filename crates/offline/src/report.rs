@@ -14,9 +14,12 @@
 //! - `spectrum_ship.png/.csv`: Welch estimate of the logged ship motion over the model's
 //!   response spectrum S_C from the plan attachment;
 //! - `jitter.png/.csv`: histogram of the tick's wake-up jitter;
+//! - `controller_{a,b}.csv` (only for a controller whose driver polls its status, GRBL): every
+//!   logged status report (`/controller/X/status`): state, lag, following error per axis;
 //! - `report.md`: the summary table (average amplitude of the computed and realised motion per
-//!   axis and their error, RMS tracking errors, limiting), timing, events, and whether the log
-//!   is complete.
+//!   axis and their error, RMS tracking errors, limiting), for a polled controller its following
+//!   error per axis (RMS, p99, max of |error|, mm or deg) and lag (median, max), timing, events,
+//!   and whether the log is complete.
 //!
 //! Average amplitudes are those of [`super::amplitude`], on each axis position minus the mean
 //! of its target over the `run` phase; their spread comes from contiguous stretches of the run.
@@ -25,11 +28,11 @@ use crate::ReportArgs;
 use crate::amplitude::AmplitudeEstimate;
 use crate::plot::{Bars, Chart, Line, render};
 use crate::{OfflineError, Result};
-use daemon::axes::{AxisId, AxisKind};
+use daemon::axes::{AxisId, AxisKind, ControllerId};
 use daemon::lifecycle::Phase;
 use daemon::logformat::{
-    ATTACHMENT_PLAN, Level, METADATA_RECOVERED, METADATA_RUN, Message, RecoveredMetadata,
-    RunMetadata, Topic, phase_name,
+    ATTACHMENT_PLAN, ControllerStatusMsg, Level, METADATA_RECOVERED, METADATA_RUN, Message,
+    RecoveredMetadata, RunMetadata, Topic, phase_name,
 };
 use mcap::records::Record;
 use rustfft::FftPlanner;
@@ -105,6 +108,9 @@ pub struct RunLog {
     pub messages: u64,
     /// Messages on a known topic that did not decode as its message struct.
     pub undecoded: u64,
+    /// Per controller ([`ControllerId::ALL`] order), its logged status reports in order (a
+    /// polled controller: GRBL; empty for the native driver).
+    pub controller_status: [Vec<ControllerStatusMsg>; 2],
 }
 
 impl RunLog {
@@ -208,6 +214,9 @@ pub fn read_log(bytes: &[u8]) -> std::result::Result<RunLog, mcap::McapError> {
                         level: e.level,
                         message: e.message,
                     }),
+                    Message::ControllerStatus(c, m) => {
+                        log.controller_status[c.index()].push(*m);
+                    }
                     Message::TerminalMotion(_)
                     | Message::Tf(_)
                     | Message::TerminalLink(_)
@@ -418,6 +427,93 @@ pub fn axis_results(log: &RunLog) -> [AxisResult; 4] {
             limiting_ticks: ticks,
             limiting_events: events,
         }
+    })
+}
+
+/// Following error of one axis of a polled controller over its status reports, in the
+/// controller's unit (mm or deg): statistics of |target at the report's time - position|.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FollowingStats {
+    /// The platform axis.
+    pub axis: String,
+    /// `mm` or `deg`.
+    pub unit: String,
+    /// Reports that carry a following error (streaming).
+    pub n: usize,
+    /// RMS.
+    pub rms: f64,
+    /// 99th percentile of |error|.
+    pub p99: f64,
+    /// Largest |error|.
+    pub max: f64,
+}
+
+/// What a polled controller's status reports say over a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerResult {
+    /// Which controller.
+    pub controller: ControllerId,
+    /// Its driver (`grbl`).
+    pub driver: String,
+    /// Status reports in the log.
+    pub logged: usize,
+    /// Reports the driver parsed up to its last logged one (the sequence number).
+    pub parsed: u64,
+    /// Reports that did not parse, `error:N` answers and segments left out, up to the last
+    /// logged report.
+    pub unparsed: u64,
+    /// `error:N` answers.
+    pub errors: u64,
+    /// Segments left out (receive buffer full).
+    pub segments_skipped: u64,
+    /// Reports with a lag estimate.
+    pub lag_n: usize,
+    /// Median of the smoothed lag estimate, s.
+    pub lag_median_s: f64,
+    /// Largest smoothed lag estimate, s.
+    pub lag_max_s: f64,
+    /// Per axis, slot order.
+    pub axes: [FollowingStats; 2],
+}
+
+/// The following error and lag of controller `c` from its status reports; None if it logged
+/// none (a native controller).
+pub fn controller_result(
+    c: ControllerId,
+    reports: &[ControllerStatusMsg],
+) -> Option<ControllerResult> {
+    let last = reports.last()?;
+    let mut lags: Vec<f64> = reports.iter().filter_map(|r| r.lag_s).collect();
+    lags.sort_by(f64::total_cmp);
+    let axes = [0, 1].map(|i| {
+        let mut e: Vec<f64> = reports
+            .iter()
+            .filter_map(|r| r.axes[i].following_error)
+            .map(f64::abs)
+            .collect();
+        e.sort_by(f64::total_cmp);
+        let (rms, max) = rms(e.iter().copied());
+        FollowingStats {
+            axis: last.axes[i].axis.clone(),
+            unit: last.axes[i].unit.clone(),
+            n: e.len(),
+            rms,
+            p99: quantile(&e, 0.99),
+            max,
+        }
+    });
+    Some(ControllerResult {
+        controller: c,
+        driver: last.driver.clone(),
+        logged: reports.len(),
+        parsed: last.report,
+        unparsed: last.reports_unparsed,
+        errors: last.errors,
+        segments_skipped: last.segments_skipped,
+        lag_n: lags.len(),
+        lag_median_s: quantile(&lags, 0.5),
+        lag_max_s: lags.last().copied().unwrap_or(f64::NAN),
+        axes,
     })
 }
 
@@ -835,6 +931,87 @@ pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
         "\nThe paper reports an average error of the wave amplitude under {PAPER_AMPLITUDE_ERROR_PCT} %. This run: {}.",
         verdict(worst)
     );
+    let controllers: Vec<ControllerResult> = ControllerId::ALL
+        .into_iter()
+        .filter_map(|c| controller_result(c, &log.controller_status[c.index()]))
+        .collect();
+    if !controllers.is_empty() {
+        let _ = writeln!(md, "\n## Controllers: status reports\n");
+        let _ = writeln!(
+            md,
+            "Polled controllers (GRBL) report their position when asked (`?`); the driver logs each report (`/controller/X/status`). Following error: the target for the report's time minus the reported position, in the controller's unit. Lag: the driver's smoothed estimate of how long after handing a target over the controller reaches it.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| controller | driver | reports logged | reports parsed | unparsed | error: replies | segments skipped | lag median (s) | lag max (s) |\n|---|---|---|---|---|---|---|---|---|"
+        );
+        for r in &controllers {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} |",
+                r.controller.name(),
+                r.driver,
+                r.logged,
+                r.parsed,
+                r.unparsed,
+                r.errors,
+                r.segments_skipped,
+                r.lag_median_s,
+                r.lag_max_s
+            );
+        }
+        let _ = writeln!(
+            md,
+            "\n| controller | axis | unit | reports with an error | RMS following error | p99 \\|error\\| | max \\|error\\| |\n|---|---|---|---|---|---|---|"
+        );
+        for r in &controllers {
+            for a in &r.axes {
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} | {} | {:.4} | {:.4} | {:.4} |",
+                    r.controller.name(),
+                    a.axis,
+                    a.unit,
+                    a.n,
+                    a.rms,
+                    a.p99,
+                    a.max
+                );
+            }
+        }
+        for c in ControllerId::ALL {
+            let reports = &log.controller_status[c.index()];
+            if reports.is_empty() {
+                continue;
+            }
+            let mut csv = format!(
+                "t_s,report,state,planner_blocks_free,in_flight_bytes,lag_s,lag_raw_s,feed_scale,{0}_position,{0}_following_error,{1}_position,{1}_following_error\n",
+                reports[0].axes[0].axis, reports[0].axes[1].axis
+            );
+            let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+            for r in reports {
+                let _ = writeln!(
+                    csv,
+                    "{},{},{},{},{},{},{},{},{},{},{},{}",
+                    r.t_s,
+                    r.report,
+                    r.state,
+                    r.planner_blocks_free
+                        .map(|b| b.to_string())
+                        .unwrap_or_default(),
+                    r.in_flight_bytes,
+                    opt(r.lag_s),
+                    opt(r.lag_raw_s),
+                    r.feed_scale,
+                    r.axes[0].position,
+                    opt(r.axes[0].following_error),
+                    r.axes[1].position,
+                    opt(r.axes[1].following_error)
+                );
+            }
+            write_file(&out.join(format!("controller_{}.csv", c.key())), &csv)?;
+        }
+    }
     let _ = writeln!(md, "\n## Timing\n");
     let jitter_row = if simulated_time {
         format!(
@@ -890,6 +1067,10 @@ pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
             "Welch PSD of the logged ship motion over the model's S_C",
         ),
         ("jitter.png/.csv", "wake-up jitter histogram"),
+        (
+            "controller_{a,b}.csv",
+            "each status report of a polled (GRBL) controller, where there are any",
+        ),
     ] {
         let _ = writeln!(md, "- `{f}`: {what}");
     }
@@ -960,6 +1141,64 @@ mod tests {
         assert_eq!(welch_segment(2500, 50.0), 2048);
         // An hour at 50 Hz: 2 pi 50 / L <= 0.01 needs L >= 31416, so 32768 (about 10 segments).
         assert_eq!(welch_segment(180_000, 50.0), 32_768);
+    }
+
+    fn status(report: u64, fe: Option<[f64; 2]>, lag_s: Option<f64>) -> ControllerStatusMsg {
+        let axis = |name: &str, unit: &str, e: Option<f64>| daemon::logformat::ControllerAxisMsg {
+            axis: name.into(),
+            unit: unit.into(),
+            machine_position: 0.0,
+            position: 0.0,
+            following_error: e,
+        };
+        ControllerStatusMsg {
+            driver: "grbl".into(),
+            report,
+            t_s: report as f64 * 0.05,
+            state: "Jog".into(),
+            planner_blocks_free: Some(10),
+            rx_bytes_free: Some(90),
+            in_flight_bytes: 40,
+            feed_per_min: Some(300.0),
+            lag_s,
+            lag_raw_s: lag_s,
+            feed_scale: 1.0,
+            reports_unparsed: 0,
+            errors: 0,
+            segments_skipped: report / 2,
+            axes: [
+                axis("swing", "deg", fe.map(|f| f[0])),
+                axis("rotary", "deg", fe.map(|f| f[1])),
+            ],
+        }
+    }
+
+    // Following-error and lag statistics over the reports that carry them, by hand.
+    #[test]
+    fn controller_statistics() {
+        assert_eq!(controller_result(ControllerId::B, &[]), None);
+        let reports = [
+            status(1, Some([0.1, 2.0]), None),
+            status(2, Some([-0.2, 0.0]), Some(0.5)),
+            status(4, Some([0.3, -1.0]), Some(0.7)),
+            status(5, None, Some(0.6)),
+        ];
+        let r = controller_result(ControllerId::B, &reports).expect("reports");
+        assert_eq!((r.logged, r.parsed, r.segments_skipped), (4, 5, 2));
+        assert_eq!(r.lag_n, 3);
+        assert!((r.lag_median_s - 0.6).abs() < 1e-12 && (r.lag_max_s - 0.7).abs() < 1e-12);
+        let swing = &r.axes[0];
+        assert_eq!(
+            (swing.axis.as_str(), swing.unit.as_str(), swing.n),
+            ("swing", "deg", 3)
+        );
+        assert!(
+            (swing.rms - (0.14f64 / 3.0).sqrt()).abs() < 1e-12,
+            "{swing:?}"
+        );
+        assert!((swing.p99 - 0.3).abs() < 1e-12 && (swing.max - 0.3).abs() < 1e-12);
+        assert!((r.axes[1].rms - (5.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert!((r.axes[1].max - 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -70,6 +70,48 @@ pub struct DriverStats {
     pub lag_s: Option<f64>,
 }
 
+/// One status report a controller sent because it was polled (GRBL's `?`), with what the
+/// driver derived from it: the daemon logs each one (`/controller/a/status`). Positions in the
+/// controller's units (GRBL: mm on a linear axis, degrees on an angular one), per slot.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ControllerReport {
+    /// Reports parsed on this link so far, this one included (a gap in the log's sequence is a
+    /// report superseded within one tick).
+    pub n: u64,
+    /// Clock time the report describes (when its poll was sent), s, on the run's clock.
+    pub t_s: f64,
+    /// The controller's state as it names it (`Idle`, `Jog`, `Hold`, `Alarm`, ...).
+    pub state: &'static str,
+    /// Free planner blocks, if reported.
+    pub planner_blocks_free: Option<u16>,
+    /// Free bytes of the controller's receive buffer, if reported.
+    pub rx_bytes_free: Option<u16>,
+    /// Bytes sent and not yet answered when the report was read.
+    pub in_flight_bytes: u32,
+    /// The controller's feed, units/min, if reported.
+    pub feed_per_min: Option<f64>,
+    /// The unit of each slot's positions: `mm` or `deg`.
+    pub units: [&'static str; 2],
+    /// Machine position (GRBL `MPos`), mm or deg.
+    pub machine_position: [f64; 2],
+    /// Platform position (machine position minus the work offset), mm or deg.
+    pub position: [f64; 2],
+    /// Target at the report's time minus `position`, mm or deg, while streaming.
+    pub following_error: Option<[f64; 2]>,
+    /// This report's own lag, s, where the stream moved enough to tell.
+    pub lag_raw_s: Option<f64>,
+    /// The smoothed lag estimate after this report, s.
+    pub lag_s: Option<f64>,
+    /// Feed scale the lag controller applies after this report (1 = as planned).
+    pub feed_scale: f64,
+    /// Reports that did not parse on this link so far.
+    pub reports_unparsed: u64,
+    /// `error:N` answers on this link so far.
+    pub errors: u64,
+    /// Segments left out so far because the receive buffer was full.
+    pub segments_skipped: u64,
+}
+
 /// Why a driver call failed. Every variant ends a run as a controller fault (exit 3).
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -126,6 +168,12 @@ pub trait Driver {
 
     /// Counters so far.
     fn stats(&self) -> DriverStats;
+
+    /// The status report that arrived since the last call, if any (drivers that poll their
+    /// controller: GRBL); the native driver's feedback is its ack, so it has none.
+    fn take_report(&mut self) -> Option<ControllerReport> {
+        None
+    }
 }
 
 /// The native protocol's driver: a [`Controller`] client, unchanged on the wire.
@@ -303,5 +351,8 @@ impl<D: Driver + ?Sized> Driver for Box<D> {
     }
     fn stats(&self) -> DriverStats {
         (**self).stats()
+    }
+    fn take_report(&mut self) -> Option<ControllerReport> {
+        (**self).take_report()
     }
 }

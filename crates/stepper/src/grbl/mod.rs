@@ -77,7 +77,7 @@ pub use stream::{
 
 use crate::axis::Axis;
 use crate::clock::SharedClock;
-use crate::driver::{Driver, DriverError, DriverKind, DriverStats, TickReply};
+use crate::driver::{ControllerReport, Driver, DriverError, DriverKind, DriverStats, TickReply};
 use crate::protocol::{AxisMove, AxisStatus, Feedback};
 use crate::transport::{Transport, TransportError};
 use stream::LineBuf;
@@ -323,6 +323,20 @@ struct Linked {
     min_speed_usteps_per_s: f64,
 }
 
+/// What a stop or a disable waits for ([`GrblDriver::settle`]).
+struct SettleWait {
+    /// What GRBL must do, for the timeout's text (`come to rest`).
+    goal: &'static str,
+    /// What was sent, for the timeout's text.
+    after: &'static str,
+    /// Status poll period while waiting, s.
+    poll_s: f64,
+    /// Simulated time's step per round.
+    nap: Duration,
+    /// The command whose `error:N` answer ends the wait as a fault (None: errors expected).
+    refused: Option<&'static str>,
+}
+
 /// A GRBL 1.1 board driving two platform axes over `T`.
 pub struct GrblDriver<T: Transport> {
     transport: T,
@@ -355,6 +369,8 @@ pub struct GrblDriver<T: Transport> {
     last_moved: Option<(f64, [f64; 2])>,
     counters: GrblCounters,
     fault: Option<String>,
+    /// The latest report for the log, until taken.
+    report: Option<ControllerReport>,
 }
 
 impl<T: Transport> std::fmt::Debug for GrblDriver<T> {
@@ -411,6 +427,7 @@ impl<T: Transport> GrblDriver<T> {
             last_moved: None,
             counters: GrblCounters::default(),
             fault: None,
+            report: None,
         }
     }
 
@@ -661,7 +678,38 @@ impl<T: Transport> GrblDriver<T> {
             }
         }
         self.last_status = Some(status);
+        self.report = Some(self.report_of(&status));
         self.fresh = true;
+    }
+
+    /// `status` for the log, in GRBL's units.
+    fn report_of(&self, status: &GrblStatus) -> ControllerReport {
+        let units = self.linked.as_ref().map(|l| &l.units);
+        let to_units = |i: usize, v: f64| units.map_or(v, |u| u[i].to_units(v));
+        ControllerReport {
+            n: self.counters.reports_parsed,
+            t_s: status.t_s,
+            state: status.state.name(),
+            planner_blocks_free: status.buffer.map(|b| b.planner_blocks_free),
+            rx_bytes_free: status.buffer.map(|b| b.rx_bytes_free),
+            in_flight_bytes: u32::try_from(status.in_flight_bytes).unwrap_or(u32::MAX),
+            feed_per_min: status.feed_per_min,
+            units: units.map_or(["?"; 2], |u| [u[0].unit, u[1].unit]),
+            machine_position: status.mpos_units,
+            position: [
+                to_units(0, status.position_usteps[0]),
+                to_units(1, status.position_usteps[1]),
+            ],
+            following_error: status
+                .following_error_usteps
+                .map(|fe| [to_units(0, fe[0]), to_units(1, fe[1])]),
+            lag_raw_s: status.lag_raw_s,
+            lag_s: status.lag_s,
+            feed_scale: self.feed_scale,
+            reports_unparsed: self.counters.reports_unparsed,
+            errors: self.counters.errors,
+            segments_skipped: self.counters.segments_skipped,
+        }
     }
 
     /// Takes the next event, pumping the line until `deadline_s`.
@@ -1088,6 +1136,59 @@ impl<T: Transport> GrblDriver<T> {
         Ok(())
     }
 
+    /// The wait of a stop or a disable: polls `?` every `wait.poll_s` and reads what arrives
+    /// until `settled(self, a report came in this round)` says GRBL got there, or faults after
+    /// [`GrblConfig::stop_timeout_s`]. An `ALARM:N` ends the wait as a fault; `error:N` does
+    /// too where `wait.refused` names the command it would answer.
+    fn settle(
+        &mut self,
+        wait: &SettleWait,
+        mut settled: impl FnMut(&mut Self, bool) -> Result<bool, DriverError>,
+    ) -> Result<(), DriverError> {
+        let deadline = self.now_s() + self.config.stop_timeout_s;
+        let mut next_query = self.now_s();
+        loop {
+            let now = self.now_s();
+            if now >= deadline {
+                let st = self.last_status.map_or("no report", |s| s.state.name());
+                return Err(DriverError::Dead(format!(
+                    "GRBL did not {} within {} s of {} (last state {st})",
+                    wait.goal, self.config.stop_timeout_s, wait.after
+                )));
+            }
+            if now >= next_query {
+                self.poll_sent_s = Some(now);
+                self.transport.send(&[STATUS_QUERY])?;
+                next_query = now + wait.poll_s;
+            }
+            self.pump(Duration::from_millis(10))?;
+            let mut reported = false;
+            while let Some(e) = self.events.pop_front() {
+                match e {
+                    Event::Alarm(c) => {
+                        return Err(DriverError::Controller(codes::describe_alarm(c)));
+                    }
+                    Event::Error(c) => {
+                        if let Some(cmd) = wait.refused {
+                            return Err(DriverError::Controller(format!(
+                                "GRBL refused `{cmd}`: {}",
+                                codes::describe_error(c)
+                            )));
+                        }
+                    }
+                    Event::Status => reported = true,
+                    _ => {}
+                }
+            }
+            if settled(self, reported)? {
+                return Ok(());
+            }
+            if self.clock.is_simulated() {
+                self.clock.sleep_until(self.clock.now() + wait.nap);
+            }
+        }
+    }
+
     fn feedback(&self) -> Feedback {
         let Some(st) = &self.last_status else {
             return Feedback {
@@ -1241,54 +1342,33 @@ impl<T: Transport> Driver for GrblDriver<T> {
         }
         self.transport.send(&[FEED_HOLD])?;
         self.transport.send(&[JOG_CANCEL])?;
-        let deadline = self.now_s() + self.config.stop_timeout_s;
-        let mut next_query = self.now_s();
-        loop {
-            let now = self.now_s();
-            if now >= deadline {
-                let st = self.last_status.map_or("no report", |s| s.state.name());
-                return Err(DriverError::Dead(format!(
-                    "GRBL did not come to rest within {} s of a feed hold and jog cancel (last state {st})",
-                    self.config.stop_timeout_s
-                )));
+        let wait = SettleWait {
+            goal: "come to rest",
+            after: "a feed hold and jog cancel",
+            poll_s: 0.05,
+            nap: Duration::from_millis(5),
+            // Answers to segments still in flight (ok, or error:8 from a jog that reached GRBL
+            // while it held) are expected here.
+            refused: None,
+        };
+        self.settle(&wait, |d, reported| {
+            if !reported || d.counter.lines() != 0 {
+                return Ok(false);
             }
-            if now >= next_query {
-                self.poll_sent_s = Some(now);
-                self.transport.send(&[STATUS_QUERY])?;
-                next_query = now + 0.05;
-            }
-            self.pump(Duration::from_millis(10))?;
-            let mut reported = false;
-            while let Some(e) = self.events.pop_front() {
-                match e {
-                    Event::Alarm(c) => {
-                        return Err(DriverError::Controller(codes::describe_alarm(c)));
-                    }
-                    Event::Status => reported = true,
-                    // Answers to segments still in flight (ok, or error:8 from a jog that
-                    // reached GRBL while it held) are expected here.
-                    _ => {}
+            match d.last_status.map(|s| s.state).or(d.state_seen) {
+                Some(GrblState::Idle) => return Ok(true),
+                // A segment parsed after the cancel started a new jog: cancel it too.
+                Some(GrblState::Jog) => d.transport.send(&[JOG_CANCEL])?,
+                // A hold that completed with nothing queued (the jogs cancelled, no line in
+                // flight): resuming it only returns GRBL to Idle.
+                Some(GrblState::Hold { complete: true }) => {
+                    d.transport.send(&[JOG_CANCEL])?;
+                    d.transport.send(&[CYCLE_START])?;
                 }
+                _ => {}
             }
-            if reported && self.counter.lines() == 0 {
-                match self.last_status.map(|s| s.state).or(self.state_seen) {
-                    Some(GrblState::Idle) => break,
-                    // A segment parsed after the cancel started a new jog: cancel it too.
-                    Some(GrblState::Jog) => self.transport.send(&[JOG_CANCEL])?,
-                    // A hold that completed with nothing queued (the jogs cancelled, no
-                    // line in flight): resuming it only returns GRBL to Idle.
-                    Some(GrblState::Hold { complete: true }) => {
-                        self.transport.send(&[JOG_CANCEL])?;
-                        self.transport.send(&[CYCLE_START])?;
-                    }
-                    _ => {}
-                }
-            }
-            if self.clock.is_simulated() {
-                self.clock
-                    .sleep_until(self.clock.now() + Duration::from_millis(5));
-            }
-        }
+            Ok(false)
+        })?;
         let now = self.now_s();
         let pos = self.last_status.map_or([0.0; 2], |s| s.position_usteps);
         self.reset_stream(now, pos);
@@ -1328,48 +1408,20 @@ impl<T: Transport> Driver for GrblDriver<T> {
         // only returns it to Idle).
         self.transport.send(&[CYCLE_START])?;
         self.send_line("$SLP")?;
-        let deadline = self.now_s() + self.config.stop_timeout_s;
-        let mut next_query = self.now_s();
-        loop {
-            let now = self.now_s();
-            if now >= deadline {
-                let st = self.last_status.map_or("no report", |s| s.state.name());
-                return Err(DriverError::Dead(format!(
-                    "GRBL did not report Sleep within {} s of `$SLP` (last state {st})",
-                    self.config.stop_timeout_s
-                )));
-            }
-            if now >= next_query {
-                self.poll_sent_s = Some(now);
-                self.transport.send(&[STATUS_QUERY])?;
-                next_query = now + 0.1;
-            }
-            self.pump(Duration::from_millis(10))?;
-            while let Some(e) = self.events.pop_front() {
-                match e {
-                    Event::Error(c) => {
-                        return Err(DriverError::Controller(format!(
-                            "GRBL refused `$SLP`: {}",
-                            codes::describe_error(c)
-                        )));
-                    }
-                    Event::Alarm(c) => {
-                        return Err(DriverError::Controller(codes::describe_alarm(c)));
-                    }
-                    _ => {}
-                }
-            }
-            if self
-                .last_status
-                .is_some_and(|s| s.state == GrblState::Sleep)
-            {
-                return Ok(());
-            }
-            if self.clock.is_simulated() {
-                self.clock
-                    .sleep_until(self.clock.now() + Duration::from_millis(1));
-            }
-        }
+        let wait = SettleWait {
+            goal: "report Sleep",
+            after: "`$SLP`",
+            poll_s: 0.1,
+            nap: Duration::from_millis(1),
+            refused: Some("$SLP"),
+        };
+        self.settle(&wait, |d, _| {
+            Ok(d.last_status.is_some_and(|s| s.state == GrblState::Sleep))
+        })
+    }
+
+    fn take_report(&mut self) -> Option<ControllerReport> {
+        self.report.take()
     }
 
     fn stats(&self) -> DriverStats {
