@@ -107,6 +107,75 @@ impl Drop for Sim {
     }
 }
 
+/// The simulated firmware's clock keeps real time when it advances at least this many
+/// simulated seconds per wall second; below, a stream falls behind its targets whatever the
+/// driver does (the lag controller speeds the feeds up by at most `max_feed_correction`).
+pub const REAL_TIME_RATE: f64 = 0.95;
+
+/// How fast each simulated firmware's clock runs against the wall clock, simulated seconds per
+/// wall second, over `window`. grbl-sim answers a `%` byte at once with its cycle count
+/// (`masterclock sim_time`, its debug hook in simulator.c, at 16 MHz), ahead of the firmware;
+/// the `%` also reaches GRBL's line buffer, which the next soft reset clears. `ports` are
+/// the firmwares' lines (read and written by the test while nothing else reads them); `None`
+/// for a firmware that did not answer.
+pub fn sim_clock_rates<P: std::io::Read + std::io::Write>(
+    ports: &mut [&mut P],
+    window: Duration,
+) -> Vec<Option<f64>> {
+    let first: Vec<_> = ports.iter_mut().map(|p| cycle_count(&mut **p)).collect();
+    std::thread::sleep(window);
+    let second: Vec<_> = ports.iter_mut().map(|p| cycle_count(&mut **p)).collect();
+    first
+        .into_iter()
+        .zip(second)
+        .map(|(a, b)| {
+            let ((wa, ca), (wb, cb)) = (a?, b?);
+            Some((cb.saturating_sub(ca)) as f64 / 16e6 / (wb - wa).as_secs_f64())
+        })
+        .collect()
+}
+
+/// Sends `%` and reads grbl-sim's `masterclock sim_time` answer: (when it was sent, cycles).
+fn cycle_count<P: std::io::Read + std::io::Write>(port: &mut P) -> Option<(Instant, u64)> {
+    let sent = Instant::now();
+    port.write_all(b"%").ok()?;
+    let mut text = Vec::new();
+    let mut buf = [0u8; 256];
+    // The firmware reads nothing in its first simulated second: wait long enough for a
+    // starved one.
+    while sent.elapsed() < Duration::from_secs(6) {
+        match port.read(&mut buf) {
+            Ok(n) if n > 0 => text.extend_from_slice(&buf[..n]),
+            _ => continue,
+        }
+        for line in String::from_utf8_lossy(&text).lines() {
+            let mut w = line.split_whitespace();
+            if let (Some(c), Some(t), None) = (w.next(), w.next(), w.next())
+                && t.contains('.')
+                && t.parse::<f64>().is_ok()
+                && let Ok(cycles) = c.parse::<u64>()
+            {
+                return Some((sent, cycles));
+            }
+        }
+    }
+    None
+}
+
+/// `0.97x, 0.31x` (or `no answer`) for messages.
+pub fn rates_text(rates: &[Option<f64>]) -> String {
+    rates
+        .iter()
+        .map(|r| r.map_or("no answer".to_owned(), |r| format!("{r:.2}x")))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Whether every firmware kept real time by its clock.
+pub fn all_real_time(rates: &[Option<f64>]) -> bool {
+    rates.iter().all(|r| r.is_some_and(|r| r >= REAL_TIME_RATE))
+}
+
 fn paper_a() -> [Axis; 2] {
     let p = paper_platform();
     [
@@ -230,19 +299,23 @@ fn tolerant() -> GrblConfig {
     }
 }
 
-fn setup_and_connect(
-    exe: &PathBuf,
-    name: &str,
-    config: GrblConfig,
-) -> (
+/// What [`setup_and_connect`] gives: the firmware, the connected driver, its clock, the axes,
+/// the spare end of the line, and the firmware's clock rate measured before setup.
+type Connected = (
     Sim,
     GrblDriver<SerialTransport>,
     SharedClock,
     [Axis; 2],
     TTYPort,
-) {
+    Vec<Option<f64>>,
+);
+
+fn setup_and_connect(exe: &PathBuf, name: &str, config: GrblConfig) -> Connected {
     let axes = paper_a();
-    let (sim, t, spare) = Sim::start(exe, name);
+    let (sim, t, mut spare) = Sim::start(exe, name);
+    // Before the driver reads the line; the `%` left in GRBL's line buffer goes with setup's
+    // soft reset.
+    let clock_before = sim_clock_rates(&mut [&mut spare], Duration::from_secs(3));
     let (mut d, clock) = driver(t, config);
     let written = d
         .setup([&axes[0], &axes[1]])
@@ -256,7 +329,7 @@ fn setup_and_connect(
         [axes[0].neutral_usteps(), axes[1].neutral_usteps()],
         "G92 declares the position at connect neutral"
     );
-    (sim, d, clock, axes, spare)
+    (sim, d, clock, axes, spare, clock_before)
 }
 
 #[test]
@@ -321,14 +394,17 @@ fn grbl_streams_a_two_axis_sine_in_real_time() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(20.0);
-    // The simulated firmware keeps real time only while it gets the CPU; on a loaded 2-core
-    // machine it falls behind (its README): the driver then faults on the lag or the stall, as
-    // it must. Such a run is said and tried again on a fresh firmware, at most three times.
+    // The simulated firmware keeps real time only while it gets the CPU: its main thread
+    // simulates the 16 MHz AVR cycle by cycle and needs most of a core (docs/controllers.md,
+    // "The simulator's clock"). Its clock is measured before and after the stream: where it kept
+    // real time, any fault fails the test; where the machine starved it, the driver faulting on
+    // the lag or the stall is what it must do, the stream cannot be judged, and it is said and
+    // tried again on a fresh firmware, at most three times.
     let mut attempt = 0;
-    let (mut d, config, _axes, run, c, _sim, behind) = loop {
+    let (mut d, config, run, c, _sim, clock_before) = loop {
         attempt += 1;
         let config = tolerant();
-        let (_sim, mut d, clock, axes, _spare) =
+        let (sim, mut d, clock, axes, mut spare, clock_before) =
             setup_and_connect(&exe, "grbl-stream", config.clone());
         // Answers before the stream (error:7 of a fresh EEPROM at power-up) are not the stream's.
         let errors_before = d.counters().errors;
@@ -361,35 +437,41 @@ fn grbl_streams_a_two_axis_sine_in_real_time() {
             d.stats().lag_s,
             d.feed_scale(),
         );
-        // Any fault of a firmware this test did not disturb is the simulator misbehaving: on a
-        // loaded 2-core machine it falls behind real time and then lags, freezes in Jog, stops
-        // answering `?`, or refuses jogs (error:8, error:9) after leaving the Jog state (its
-        // README). The driver faulting on it is what it must do.
-        let behind = run.error.is_some();
-        if behind && attempt < 3 {
-            eprintln!("attempt {attempt}: the firmware fell behind real time; trying again");
-            continue;
-        }
-        break (d, config, axes, run, c, _sim, behind);
-    };
-    if behind {
-        // Three starved firmwares in a row: the driver noticed each time and faulted, which is
-        // what it must do; the stream's own figures cannot be judged. Said plainly.
-        let (t, e) = run
-            .error
-            .as_ref()
-            .map(|(t, e)| (*t, e.to_string()))
-            .unwrap_or_default();
-        eprintln!(
-            "SEEN: the simulated firmware fell behind real time in all three attempts (last at              t = {t:.2} s: {e}); the driver faulted as it must, the stream was not judged"
-        );
+        let Some((t, e)) = &run.error else {
+            break (d, config, run, c, sim, clock_before);
+        };
         d.estop()
-            .expect("the soft reset of a starved firmware is confirmed");
-        return;
-    }
-    if let Some((t, e)) = &run.error {
-        panic!("the stream failed at t = {t:.2} s (attempt {attempt}): {e}");
-    }
+            .expect("the soft reset of a faulted firmware is confirmed");
+        let clock_after = sim_clock_rates(&mut [&mut spare], Duration::from_secs(3));
+        let rates = format!(
+            "simulated clock {} before, {} after",
+            rates_text(&clock_before),
+            rates_text(&clock_after)
+        );
+        assert!(
+            !(all_real_time(&clock_before) && all_real_time(&clock_after)),
+            "the stream failed at t = {t:.2} s (attempt {attempt}) although the firmware kept real \
+             time ({rates}): {e}"
+        );
+        if attempt == 3 {
+            // Three starved firmwares in a row: the driver noticed each time and faulted, which is
+            // what it must do; the stream's own figures cannot be judged. Said plainly.
+            eprintln!(
+                "SEEN: the machine did not give the simulated firmware real time in three \
+                 attempts ({rates}; real time needs {REAL_TIME_RATE}x); the last stream faulted \
+                 at t = {t:.2} s as it must ({e}); the stream was not judged"
+            );
+            return;
+        }
+        eprintln!(
+            "attempt {attempt}: the firmware fell behind real time ({rates}) and the driver \
+             faulted at t = {t:.2} s ({e}); trying again"
+        );
+    };
+    eprintln!(
+        "the stream completed; simulated clock {} before",
+        rates_text(&clock_before)
+    );
     // A status report the starved simulator garbles now and then is counted, not parsed:
     // at most one in a hundred.
     assert!(
@@ -421,7 +503,7 @@ fn grbl_killed_firmware_ends_the_stream_within_the_bound() {
     let config = tolerant();
     // The bound: a hang-up is seen at once; a silent line after dead_after_s, plus a tick.
     let bound_s = config.dead_after_s + 0.1;
-    let (mut sim, mut d, clock, axes, spare) = setup_and_connect(&exe, "grbl-kill", config);
+    let (mut sim, mut d, clock, axes, spare, _) = setup_and_connect(&exe, "grbl-kill", config);
     drop(spare); // the master's only other descriptor
     let mut killed_at = None;
     let run = stream(&mut d, &clock, &axes, 10.0, |t| {
@@ -449,7 +531,8 @@ fn grbl_alarm_is_a_controller_fault_and_locks_the_next_connect() {
         return;
     };
     let _g = sim_lock();
-    let (_sim, mut d, clock, axes, mut spare) = setup_and_connect(&exe, "grbl-alarm", tolerant());
+    let (_sim, mut d, clock, axes, mut spare, _) =
+        setup_and_connect(&exe, "grbl-alarm", tolerant());
     // Someone presses reset on the board in mid-motion: GRBL raises ALARM:3.
     let mut injected = false;
     let run = stream(&mut d, &clock, &axes, 10.0, |t| {

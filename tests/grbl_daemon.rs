@@ -4,7 +4,7 @@
 //! alarm end the run as controller faults (exit 3). Controller B is a native virtual controller
 //! served by `platformd sim-controller` in its own process, or a second GRBL board.
 
-use super::{sim_exe, sim_lock};
+use super::{all_real_time, rates_text, sim_clock_rates, sim_exe, sim_lock};
 use crate::util::{files_ending, pty_lock, read_log, temp_dir};
 use serialport::{SerialPort, TTYPort};
 use std::io::{BufRead, BufReader, Write};
@@ -278,4 +278,232 @@ fn daemon_on_grbl_faults_when_the_firmware_dies_or_alarms() {
             assert!(t.contains("ALARM:3") || t.contains("alarm"), "{t}");
         }
     }
+}
+
+/// Following error RMS and max of |error| per axis, and lag median and max, from one
+/// controller's `/controller/X/status` messages: (axis, unit, rms, max) x 2, lag median, max.
+/// Axis name, unit, RMS following error and max |error|.
+type AxisFigures = (String, String, f64, f64);
+
+fn status_figures(msgs: &[serde_json::Value]) -> ([AxisFigures; 2], f64, f64) {
+    let axes = [0, 1].map(|i| {
+        let e: Vec<f64> = msgs
+            .iter()
+            .filter_map(|m| m["axes"][i]["following_error"].as_f64())
+            .collect();
+        let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt();
+        let max = e.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let name = msgs.last().map_or(String::new(), |m| {
+            m["axes"][i]["axis"].as_str().unwrap_or_default().to_owned()
+        });
+        let unit = msgs.last().map_or(String::new(), |m| {
+            m["axes"][i]["unit"].as_str().unwrap_or_default().to_owned()
+        });
+        (name, unit, rms, max)
+    });
+    let mut lags: Vec<f64> = msgs.iter().filter_map(|m| m["lag_s"].as_f64()).collect();
+    lags.sort_by(f64::total_cmp);
+    let median = lags.get(lags.len() / 2).copied().unwrap_or(f64::NAN);
+    (axes, median, lags.last().copied().unwrap_or(f64::NAN))
+}
+
+// Two GRBL boards (A: level + lift, B: swing + rotary), the storm in real time for
+// PLATFORMD_GRBL_RUN_S (default 60) seconds of the `run` phase after the 10 s ramp-in, then
+// SIGTERM: ramp out, park, exit 0. The log says every status report parsed, positions within
+// travel, no `error:` reply, a lag estimate; the following error and lag are printed, and
+// `platformd report` tabulates them. Where the machine did not give both simulated firmwares
+// real time (their clocks measured before and after), a fault of the run is said with the
+// figures instead of failing the test.
+#[test]
+fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
+    let Some(exe) = sim_exe("two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks") else {
+        return;
+    };
+    let _sim = sim_lock();
+    let run_s: f64 = std::env::var("PLATFORMD_GRBL_RUN_S")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(60.0);
+    let dir = temp_dir("grbl_daemon_two");
+    let mut a = Board::start(&exe, "grbl_daemon_two_a_fw");
+    let mut b = Board::start(&exe, "grbl_daemon_two_b_fw");
+    let cfg = config(&dir, &a.path, &b.path, true, 4.0);
+    for which in ["a", "b"] {
+        let o = grbl_setup(&cfg, which);
+        assert!(o.status.success(), "grbl-setup {which}: {}", text(&o));
+    }
+    // The daemon's connect resets both boards, which clears the `%` of the clock probe.
+    let clock_before = sim_clock_rates(&mut [&mut a.slave, &mut b.slave], Duration::from_secs(3));
+    eprintln!(
+        "simulated clocks before the run: {}",
+        rates_text(&clock_before)
+    );
+
+    use std::os::unix::net::UnixDatagram;
+    let sock_path = dir.join("notify.sock");
+    let sock = UnixDatagram::bind(&sock_path).expect("bind notify socket");
+    sock.set_read_timeout(Some(Duration::from_millis(500)))
+        .expect("timeout");
+    let mut child = platformd()
+        .arg("--profile")
+        .arg(storm())
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--log-dir")
+        .arg(&dir)
+        .env("NOTIFY_SOCKET", &sock_path)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("platformd runs");
+    // The `run` phase starts after the ramp-in (STATUS=running: ...); SIGTERM run_s later.
+    let mut running_at = None;
+    let mut buf = [0u8; 512];
+    let mut signalled = false;
+    let wall = Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if let Ok(n) = sock.recv(&mut buf)
+            && String::from_utf8_lossy(&buf[..n]).contains("STATUS=running")
+            && running_at.is_none()
+        {
+            running_at = Some(Instant::now());
+        }
+        if !signalled && running_at.is_some_and(|t| t.elapsed().as_secs_f64() >= run_s) {
+            let pid = nix::unistd::Pid::from_raw(child.id() as i32);
+            nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).expect("SIGTERM");
+            signalled = true;
+        }
+    }
+    let o = child.wait_with_output().expect("exits");
+    let t = text(&o);
+    let clock_after = sim_clock_rates(&mut [&mut a.slave, &mut b.slave], Duration::from_secs(3));
+    let rates = format!(
+        "simulated clocks (A, B) {} before, {} after",
+        rates_text(&clock_before),
+        rates_text(&clock_after)
+    );
+    eprintln!(
+        "two GRBL boards: {:.1} s wall, run phase {}, SIGTERM {}; {rates}\n{t}",
+        wall.elapsed().as_secs_f64(),
+        if running_at.is_some() {
+            "reached"
+        } else {
+            "not reached"
+        },
+        if signalled { "sent" } else { "not sent" }
+    );
+    let logs = files_ending(&dir, ".mcap");
+    let log = read_log(logs.last().expect("a log"), false);
+    let status: [Vec<serde_json::Value>; 2] = ["/controller/a/status", "/controller/b/status"]
+        .map(|topic| log.topic(topic).map(|m| m.json.clone()).collect());
+    for (c, msgs) in ["A", "B"].iter().zip(&status) {
+        let (axes, lag_median, lag_max) = status_figures(msgs);
+        eprintln!(
+            "controller {c}: {} status reports logged; following error RMS {} {:.4} {}, {} {:.4} {}; max |error| {:.4}, {:.4}; lag median {lag_median:.3} s, max {lag_max:.3} s",
+            msgs.len(),
+            axes[0].0,
+            axes[0].2,
+            axes[0].1,
+            axes[1].0,
+            axes[1].2,
+            axes[1].1,
+            axes[0].3,
+            axes[1].3,
+        );
+    }
+    if o.status.code() != Some(0) {
+        let starved = !(all_real_time(&clock_before) && all_real_time(&clock_after));
+        assert!(
+            starved && o.status.code() == Some(3) && t.contains("fault: controller "),
+            "the two-board run failed although both firmwares kept real time ({rates}):\n{t}"
+        );
+        eprintln!(
+            "SEEN: the machine did not give both simulated firmwares real time ({rates}); the \
+             daemon faulted cleanly (exit 3); the run was not judged"
+        );
+        return;
+    }
+    assert!(signalled && t.contains("parked at neutral"), "{t}");
+    for (c, msgs) in ["a", "b"].iter().zip(&status) {
+        let last = msgs
+            .last()
+            .unwrap_or_else(|| panic!("controller {c} logged no report"));
+        assert_eq!(last["driver"], "grbl");
+        // Every report parsed, and none refused.
+        assert_eq!(last["reports_unparsed"], 0, "controller {c}: {last}");
+        assert_eq!(last["errors"], 0, "controller {c}: no error: reply: {last}");
+        // The logged reports are the parsed ones (a gap only where two arrived in one tick).
+        let n = last["report"].as_u64().unwrap_or(0);
+        assert!(
+            msgs.len() as u64 * 100 >= n * 95,
+            "controller {c}: {} logged of {n}",
+            msgs.len()
+        );
+        assert!(
+            msgs.iter().any(|m| m["lag_s"].is_number()),
+            "controller {c}: no lag estimate"
+        );
+        assert!(
+            msgs.iter()
+                .any(|m| m["axes"][0]["following_error"].is_number()),
+            "controller {c}: no following error"
+        );
+    }
+    let events: Vec<String> = log
+        .topic("/events")
+        .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
+        .collect();
+    assert!(
+        events
+            .iter()
+            .any(|e| e.contains("controller A grbl, controller B grbl")),
+        "{events:?}"
+    );
+    assert!(
+        events.iter().any(|e| e.contains("stop requested")),
+        "{events:?}"
+    );
+    // Positions within travel on every axis.
+    for m in log.topic("/platform/feedback") {
+        let level_mm = m.json["level"]["position"].as_f64().expect("level") * 1e3;
+        let lift_mm = m.json["lift"]["position"].as_f64().expect("lift") * 1e3;
+        let swing_deg = m.json["swing"]["position"]
+            .as_f64()
+            .expect("swing")
+            .to_degrees();
+        assert!(
+            (0.0..=400.0).contains(&level_mm) && (0.0..=75.0).contains(&lift_mm),
+            "{}",
+            m.json
+        );
+        assert!((-15.0..=15.0).contains(&swing_deg), "{}", m.json);
+    }
+    // `platformd report` tabulates the following error and the lag of both boards.
+    let out = dir.join("report");
+    let r = platformd()
+        .arg("report")
+        .arg(logs.last().expect("a log"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("report runs");
+    assert!(r.status.success(), "{}", text(&r));
+    let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(md.contains("## Controllers: status reports"), "{md}");
+    for row in [
+        "| A | level | mm |",
+        "| A | lift | mm |",
+        "| B | swing | deg |",
+        "| B | rotary | deg |",
+    ] {
+        assert!(md.contains(row), "{row} missing:\n{md}");
+    }
+    assert!(out.join("controller_a.csv").exists() && out.join("controller_b.csv").exists());
+    let section: String = md
+        .lines()
+        .skip_while(|l| !l.starts_with("## Controllers"))
+        .take_while(|l| !l.starts_with("## Timing"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    eprintln!("{section}");
 }
