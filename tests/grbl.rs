@@ -440,7 +440,8 @@ fn grbl_streams_a_two_axis_sine_in_real_time() {
         let Some((t, e)) = &run.error else {
             break (d, config, run, c, sim, clock_before);
         };
-        d.estop()
+        // As the daemon does: the soft reset repeated until a (starved) firmware confirms it.
+        stepper::driver::estop_until_confirmed(&mut d, stepper::driver::ESTOP_CONFIRM_WITHIN)
             .expect("the soft reset of a faulted firmware is confirmed");
         let clock_after = sim_clock_rates(&mut [&mut spare], Duration::from_secs(3));
         let rates = format!(

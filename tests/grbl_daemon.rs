@@ -177,46 +177,59 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
     let o = grbl_setup(&cfg, "a");
     assert!(text(&o).contains("nothing written"), "{}", text(&o));
 
-    // The simulated firmware keeps real time only while it gets the CPU (its README): on a
-    // loaded machine it falls behind and the driver faults on the lag or the stall, as it must.
-    // Such a run is said, and tried again on a fresh board, at most three times.
+    // The simulated firmware keeps real time only while it gets the CPU (docs/controllers.md,
+    // "The simulator's clock"): its clock is measured before and after the run. A fault where it
+    // kept real time fails the test; where the machine starved it, the daemon faulting with
+    // exit 3 is what it must do, and the run is said and tried again on a fresh board, at most
+    // three times.
     let mut board = board;
     let mut attempt = 0;
     loop {
         attempt += 1;
+        let before = sim_clock_rates(&mut [&mut board.slave], Duration::from_secs(3));
         let started = Instant::now();
         let o = run(&cfg, &dir, "10");
         let t = text(&o);
-        // A fault of the undisturbed board is the simulated firmware misbehaving on a loaded
-        // machine (lag, frozen in Jog, silent, jogs refused: its README); the daemon faulting
-        // on it with exit 3 is what it must do.
-        let behind = o.status.code() == Some(3) && t.contains("fault: controller A: ");
-        if behind && attempt == 3 {
+        if o.status.success() {
+            assert!(t.contains("parked at neutral"), "{t}");
+            eprintln!(
+                "storm 10 s on GRBL A + native B, attempt {attempt}: {:.1} s wall, simulated \
+                 clock {} before\n{t}",
+                started.elapsed().as_secs_f64(),
+                rates_text(&before)
+            );
+            break;
+        }
+        let after = sim_clock_rates(&mut [&mut board.slave], Duration::from_secs(3));
+        let rates = format!(
+            "simulated clock {} before, {} after",
+            rates_text(&before),
+            rates_text(&after)
+        );
+        assert!(
+            o.status.code() == Some(3)
+                && t.contains("fault: controller A: ")
+                && !(all_real_time(&before) && all_real_time(&after)),
+            "attempt {attempt} ({rates}): {t}"
+        );
+        if attempt == 3 {
             // Three starved firmwares in a row: the daemon faulted cleanly each time (exit 3,
             // the board's emergency stop confirmed), which is what it must do; the run itself
             // could not be judged. Said plainly.
             eprintln!(
-                "SEEN: the simulated firmware fell behind real time in all three runs; the \
-                 daemon faulted cleanly each time, the run was not judged\n{t}"
+                "SEEN: the machine did not give the simulated firmware real time in three runs \
+                 ({rates}); the daemon faulted cleanly each time, the run was not judged\n{t}"
             );
             return;
         }
-        if behind {
-            eprintln!("attempt {attempt}: the firmware fell behind real time; trying again\n{t}");
-            drop(board);
-            board = Board::start(&exe, &format!("grbl_daemon_setup_fw{attempt}"));
-            let cfg2 = config(&dir, &board.path, &b.path, false, 10.0);
-            assert_eq!(cfg2, cfg);
-            assert!(grbl_setup(&cfg, "a").status.success());
-            continue;
-        }
-        assert!(o.status.success(), "attempt {attempt}: {t}");
-        assert!(t.contains("parked at neutral"), "{t}");
         eprintln!(
-            "storm 10 s on GRBL A + native B, attempt {attempt}: {:.1} s wall\n{t}",
-            started.elapsed().as_secs_f64()
+            "attempt {attempt}: the firmware fell behind real time ({rates}); trying again\n{t}"
         );
-        break;
+        drop(board);
+        board = Board::start(&exe, &format!("grbl_daemon_setup_fw{attempt}"));
+        let cfg2 = config(&dir, &board.path, &b.path, false, 10.0);
+        assert_eq!(cfg2, cfg);
+        assert!(grbl_setup(&cfg, "a").status.success());
     }
     let logs = files_ending(&dir, ".mcap");
     let log = read_log(logs.last().expect("a log"), false);
@@ -411,6 +424,35 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
             axes[1].3,
         );
     }
+    // `platformd report` tabulates the following error and the lag of both boards, from this
+    // real run's log (a faulted one too: its reports are as real).
+    let out = dir.join("report");
+    let r = platformd()
+        .arg("report")
+        .arg(logs.last().expect("a log"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("report runs");
+    assert!(r.status.success(), "{}", text(&r));
+    let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(md.contains("## Controllers: status reports"), "{md}");
+    for row in [
+        "| A | level | mm |",
+        "| A | lift | mm |",
+        "| B | swing | deg |",
+        "| B | rotary | deg |",
+    ] {
+        assert!(md.contains(row), "{row} missing:\n{md}");
+    }
+    assert!(out.join("controller_a.csv").exists() && out.join("controller_b.csv").exists());
+    let section: String = md
+        .lines()
+        .skip_while(|l| !l.starts_with("## Controllers"))
+        .take_while(|l| !l.starts_with("## Timing"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    eprintln!("{section}");
     if o.status.code() != Some(0) {
         let starved = !(all_real_time(&clock_before) && all_real_time(&clock_after));
         assert!(
@@ -478,32 +520,4 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
         );
         assert!((-15.0..=15.0).contains(&swing_deg), "{}", m.json);
     }
-    // `platformd report` tabulates the following error and the lag of both boards.
-    let out = dir.join("report");
-    let r = platformd()
-        .arg("report")
-        .arg(logs.last().expect("a log"))
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("report runs");
-    assert!(r.status.success(), "{}", text(&r));
-    let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
-    assert!(md.contains("## Controllers: status reports"), "{md}");
-    for row in [
-        "| A | level | mm |",
-        "| A | lift | mm |",
-        "| B | swing | deg |",
-        "| B | rotary | deg |",
-    ] {
-        assert!(md.contains(row), "{row} missing:\n{md}");
-    }
-    assert!(out.join("controller_a.csv").exists() && out.join("controller_b.csv").exists());
-    let section: String = md
-        .lines()
-        .skip_while(|l| !l.starts_with("## Controllers"))
-        .take_while(|l| !l.starts_with("## Timing"))
-        .collect::<Vec<_>>()
-        .join("\n");
-    eprintln!("{section}");
 }
