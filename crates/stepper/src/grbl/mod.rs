@@ -1593,6 +1593,43 @@ mod tests {
         assert!(feed > 10.0, "{first}");
     }
 
+    // Each parsed report is handed to the log once, numbered, in GRBL's units (800 steps/mm on
+    // level and lift), with the following error of the status it came from.
+    #[test]
+    fn each_report_is_taken_once_in_grbl_units() {
+        let (mut d, fake, clock, axes) = rig(GrblConfig::default());
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        let connect_report = d.take_report().expect("connect's own report");
+        assert_eq!(connect_report.units, ["mm", "mm"]);
+        // The fake's work offset stays 0: the platform position is the machine's.
+        assert_eq!(connect_report.position, [0.0, 0.0]);
+        assert_eq!(d.take_report(), None, "taken once");
+        let mut taken = Vec::new();
+        for i in 0..100 {
+            let t = f64::from(i) * 0.02;
+            fake.inner.lock().expect("lock").mpos = [0.5 * t, 0.0];
+            d.send_tick(moves([400.0 * t, 0.0])).expect("send");
+            d.finish_tick().expect("no fault");
+            if let Some(r) = d.take_report() {
+                let st = d.last_status().expect("a status");
+                let fe = st
+                    .following_error_usteps
+                    .map(|f| [f[0] / 800.0, f[1] / 800.0]);
+                assert_eq!(r.following_error, fe);
+                assert_eq!(r.state, "Idle");
+                assert_eq!(r.machine_position, st.mpos_units);
+                taken.push(r);
+            }
+            clock.advance(Duration::from_millis(20));
+        }
+        // 2 s at 20 Hz: about 40 reports, numbered without a gap after the connect's.
+        assert!(taken.len() >= 35, "{}", taken.len());
+        for (k, r) in taken.iter().enumerate() {
+            assert_eq!(r.n, connect_report.n + 1 + k as u64);
+        }
+        assert!(taken.iter().any(|r| r.following_error.is_some()));
+    }
+
     #[test]
     fn a_silent_controller_fills_the_buffer_and_segments_are_skipped_not_waited_for() {
         let (mut d, fake, clock, axes) = rig(GrblConfig::default());
