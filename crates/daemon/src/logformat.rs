@@ -825,7 +825,7 @@ impl TickRecord {
         let r = self.controllers[c.index()]?;
         let axes = c.axes();
         Some(ControllerStatusMsg {
-            driver: "grbl".into(),
+            driver: r.driver.name().into(),
             report: r.n,
             t_s: r.t_s,
             state: r.state.into(),
@@ -1720,6 +1720,7 @@ mod tests {
             a.status = i as u8;
         }
         r.controllers[1] = Some(ControllerReport {
+            driver: stepper::driver::DriverKind::Grbl,
             n: 12,
             t_s: 3.25,
             state: "Jog",

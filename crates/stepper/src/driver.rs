@@ -75,6 +75,8 @@ pub struct DriverStats {
 /// controller's units (GRBL: mm on a linear axis, degrees on an angular one), per slot.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ControllerReport {
+    /// The driver that made it.
+    pub driver: DriverKind,
     /// Reports parsed on this link so far, this one included (a gap in the log's sequence is a
     /// report superseded within one tick).
     pub n: u64,

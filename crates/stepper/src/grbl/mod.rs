@@ -687,6 +687,7 @@ impl<T: Transport> GrblDriver<T> {
         let units = self.linked.as_ref().map(|l| &l.units);
         let to_units = |i: usize, v: f64| units.map_or(v, |u| u[i].to_units(v));
         ControllerReport {
+            driver: DriverKind::Grbl,
             n: self.counters.reports_parsed,
             t_s: status.t_s,
             state: status.state.name(),
