@@ -206,9 +206,11 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
             rates_text(&before),
             rates_text(&after)
         );
+        // A fault of either controller: on a machine that starves the firmware, the native
+        // B (its own paced process) misses its replies too.
         assert!(
             o.status.code() == Some(3)
-                && t.contains("fault: controller A: ")
+                && t.contains("fault: controller ")
                 && !(all_real_time(&before) && all_real_time(&after)),
             "attempt {attempt} ({rates}): {t}"
         );
