@@ -31,7 +31,7 @@
 //! - **Faults are visible.** When the logger thread cannot write, [`LogSender::failure`] holds
 //!   the error text (and [`LogSender::failed`] turns true) for the run to print.
 
-use crate::axes::AxisId;
+use crate::axes::{AxisId, ControllerId};
 use crate::input::InputError;
 use crate::logformat::{
     ATTACHMENT_PLAN, ATTACHMENT_PLAN_MEDIA_TYPE, EventMsg, MCAP_PROFILE, MESSAGE_ENCODING,
@@ -322,6 +322,15 @@ impl Captured {
         self
     }
 }
+
+/// The topics whose schema and channel are added when first written: [`Topic::OPTIONAL`] and
+/// each polled controller's [`Topic::CONTROLLER_STATUS`].
+const LAZY_TOPICS: [Topic; 4] = [
+    Topic::OPTIONAL[0],
+    Topic::OPTIONAL[1],
+    Topic::CONTROLLER_STATUS[0],
+    Topic::CONTROLLER_STATUS[1],
+];
 
 /// A running logger: its sender and its thread.
 #[derive(Debug)]
@@ -710,8 +719,8 @@ struct Writer {
     path: PathBuf,
     /// Channel id per topic, indexed by `Topic as usize`.
     channels: [u16; Topic::ALL.len()],
-    /// Channels of [`Topic::OPTIONAL`], added when first written.
-    optional: [Option<u16>; Topic::OPTIONAL.len()],
+    /// Channels of [`LAZY_TOPICS`], added when first written.
+    optional: [Option<u16>; LAZY_TOPICS.len()],
     start_unix_ns: u64,
     seq: u32,
     messages: u64,
@@ -748,7 +757,7 @@ impl Writer {
             mcap,
             path: path.to_owned(),
             channels,
-            optional: [None; Topic::OPTIONAL.len()],
+            optional: [None; LAZY_TOPICS.len()],
             start_unix_ns: info.start_unix_ns,
             seq: 0,
             messages: 0,
@@ -803,7 +812,7 @@ impl Writer {
 
     /// The channel of `topic`, adding an optional topic's schema and channel on first use.
     fn channel(&mut self, topic: Topic) -> Result<u16, LogError> {
-        let Some(i) = Topic::OPTIONAL.iter().position(|t| *t == topic) else {
+        let Some(i) = LAZY_TOPICS.iter().position(|t| *t == topic) else {
             return Ok(self.channels[topic as usize]);
         };
         if let Some(c) = self.optional[i] {
@@ -823,6 +832,15 @@ impl Writer {
 
     fn put(&mut self, topic: Topic, log_ns: u64, value: &impl Serialize) -> Result<(), LogError> {
         let channel_id = self.channel(topic)?;
+        self.put_on(channel_id, log_ns, value)
+    }
+
+    fn put_on(
+        &mut self,
+        channel_id: u16,
+        log_ns: u64,
+        value: &impl Serialize,
+    ) -> Result<(), LogError> {
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, value).map_err(LogError::Encode)?;
         self.seq = self.seq.wrapping_add(1);
@@ -910,6 +928,11 @@ impl Writer {
         self.put(Topic::Tick, ns, &r.tick_timing())?;
         for tf in r.transforms(ns) {
             self.put(Topic::Tf, ns, &tf)?;
+        }
+        for c in ControllerId::ALL {
+            if let Some(m) = r.controller_status(c) {
+                self.put(Topic::controller_status(c), ns, &m)?;
+            }
         }
         Ok(())
     }

@@ -622,6 +622,8 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         let replies = self
             .links
             .exchange(&self.planners.moves(&feedback, self.setup.period))?;
+        // A polled controller's status report (GRBL) goes into the log with this tick.
+        self.tel.record.controllers = self.links.take_reports();
         self.take_replies(&replies, deadline)?;
         if let Some(rig) = &mut self.rig {
             let bearing = self.program.plan().profile.mount.link_bearing_rad;
