@@ -27,7 +27,6 @@ use parquet::schema::types::ColumnDescPtr;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use wave::ShipMotion;
 
 /// The CSV header, in column order.
 pub const HEADER: &str = "t_s,wave_m,surge_m,sway_m,heave_m,roll_rad,pitch_rad,yaw_rad,\
@@ -119,7 +118,7 @@ pub fn compute_block(
     let (head, mapped) = block.columns.split_at_mut(8);
     let dofs = &head[2..8];
     for c in mapped.iter_mut() {
-        c.clear();
+        // Every row is overwritten below: only a longer block needs new (zeroed) rows.
         c.resize(len, 0.0);
     }
     let chunk = len.div_ceil(workers()).max(1);
@@ -159,27 +158,29 @@ fn map_rows(
     mut out: Vec<&mut [f64]>,
 ) -> anyhow::Result<()> {
     for m in 0..out[0].len() {
-        let mut ship = ShipMotion::default();
-        for (p, d) in ship.position.iter_mut().zip(dofs) {
+        let mut ship = [0.0; wave::DOF_COUNT];
+        for (p, d) in ship.iter_mut().zip(dofs) {
             *p = d[start + m];
         }
+        // Positions only: synth writes no derivatives, and this is the same values bit for
+        // bit as `Plan::tick` at about a quarter of its cost.
         let tick = plan
             .kinematics
-            .tick(&ship)
+            .tick_position(&ship)
             .context("kinematics failed on a synthesised sample")?;
-        let (l, p, g) = (tick.terminal, tick.platform, tick.targets);
+        let (l, p, g) = (tick.pose.terminal, tick.pose.platform, tick.targets);
         let row = [
-            l.position[0],
-            l.position[1],
-            l.position[2],
-            p.y_s.position,
-            p.z_s.position,
-            p.theta_y.position,
-            p.theta_z.position,
-            g.level.position,
-            g.lift.position,
-            g.swing.position,
-            g.rotary.position,
+            l[0],
+            l[1],
+            l[2],
+            p.y_s_m,
+            p.z_s_m,
+            p.theta_y_rad,
+            p.theta_z_rad,
+            g.level_m,
+            g.lift_m,
+            g.swing_rad,
+            g.rotary_rad,
         ];
         for (c, v) in out.iter_mut().zip(row) {
             c[m] = v;
@@ -232,6 +233,10 @@ fn duplicate_sources(block: &Block) -> [usize; COLUMN_COUNT] {
     })
 }
 
+/// Longest CSV line, bytes: 19 fields of at most 24 characters (the longest shortest
+/// round-trip f64, `-1.2345678901234567e-100`, has 24) and their separators.
+const LINE_MAX_BYTES: usize = COLUMN_COUNT * 25;
+
 /// Formats rows `range` of `block` as CSV lines into `out` (appended); a column whose `sources`
 /// entry names an earlier column copies that column's text.
 fn format_rows(
@@ -242,13 +247,14 @@ fn format_rows(
 ) {
     let mut text = zmij::Buffer::new();
     let mut spans = [(0usize, 0usize); COLUMN_COUNT];
-    for m in range {
-        for (j, c) in block.columns.iter().enumerate() {
-            if j > 0 {
-                out.push(b',');
-            }
+    // The slices of the range, so that the row loop indexes within known lengths.
+    let columns: [&[f64]; COLUMN_COUNT] = std::array::from_fn(|j| &block.columns[j][range.clone()]);
+    out.reserve(range.len() * LINE_MAX_BYTES / 2);
+    for m in 0..range.len() {
+        // One capacity check per line, so the pushes below never reallocate.
+        out.reserve(LINE_MAX_BYTES);
+        for (j, (c, &source)) in columns.iter().zip(sources).enumerate() {
             let start = out.len();
-            let source = sources[j];
             if source == j {
                 push_f64(&mut text, c[m], out);
             } else {
@@ -256,8 +262,8 @@ fn format_rows(
                 out.extend_from_within(a..b);
             }
             spans[j] = (start, out.len());
+            out.push(if j + 1 < COLUMN_COUNT { b',' } else { b'\n' });
         }
-        out.push(b'\n');
     }
 }
 

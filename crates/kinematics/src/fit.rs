@@ -4,7 +4,7 @@
 use crate::Error;
 use crate::config::{RotationMode, ScaleConfig, Translation};
 use crate::limits::{Axis, AxisLimits, PlatformLimits, Quantity};
-use crate::map::{Mapper, PlatformMotion, Pose, TerminalMotion};
+use crate::map::{Mapper, PlatformMotion, PlatformPosition, Pose, PosePosition, TerminalMotion};
 use serde::Serialize;
 use std::borrow::Borrow;
 use std::fmt;
@@ -198,6 +198,30 @@ pub struct Tick {
     pub targets: AxisTargets,
 }
 
+/// The scaled axis targets, positions only: the `position` fields of [`AxisTargets`], bit for
+/// bit.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AxisPositions {
+    /// Level station, m.
+    pub level_m: f64,
+    /// Lift, m.
+    pub lift_m: f64,
+    /// Swing desk, rad.
+    pub swing_rad: f64,
+    /// Rotary table, rad.
+    pub rotary_rad: f64,
+}
+
+/// The positions of a [`Tick`]: terminal, platform and axis targets at one instant, without
+/// the derivatives (see [`Plan::tick_position`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TickPosition {
+    /// Terminal and platform positions (eqs. 19-25).
+    pub pose: PosePosition,
+    /// Scaled axis targets.
+    pub targets: AxisPositions,
+}
+
 /// The result of [`fit`]: the mapper, the limits and the chosen factors. Its per-tick methods
 /// are allocation-free and do no I/O.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -268,6 +292,47 @@ impl Plan {
             terminal,
             platform,
             targets: self.targets(&platform),
+        })
+    }
+
+    /// The positions of [`targets`](Self::targets) for platform positions alone, bit for bit.
+    pub fn target_positions(&self, platform: &PlatformPosition) -> AxisPositions {
+        let (s, k, margin) = (
+            self.translation_factor(),
+            self.rotation_factor(),
+            self.report.margin,
+        );
+        let angle = |axis: Axis, theta: f64| {
+            let lim = self.axes[axis as usize];
+            let t = k * theta + lim.neutral;
+            if self.rotation == RotationMode::Saturate && !lim.continuous {
+                let lo = lim.neutral - lim.room_down() * (1.0 - margin);
+                let hi = lim.neutral + lim.room_up() * (1.0 - margin);
+                if t > hi || t < lo {
+                    return t.clamp(lo, hi);
+                }
+            }
+            t
+        };
+        AxisPositions {
+            level_m: s * platform.y_s_m + self.axes[0].neutral,
+            lift_m: s * platform.z_s_m + self.axes[1].neutral,
+            swing_rad: angle(Axis::Swing, platform.theta_y_rad),
+            rotary_rad: angle(Axis::Rotary, platform.theta_z_rad),
+        }
+    }
+
+    /// The positions of [`tick`](Self::tick) for a ship position alone (body frame, m and rad,
+    /// indexed by `Dof::index`), bit for bit, at about a quarter of the cost in `exact` mode:
+    /// for long series that write positions only.
+    ///
+    /// # Errors
+    /// As [`Mapper::map_position`].
+    pub fn tick_position(&self, position: &[f64; wave::DOF_COUNT]) -> Result<TickPosition, Error> {
+        let pose = self.mapper.map_position(position)?;
+        Ok(TickPosition {
+            pose,
+            targets: self.target_positions(&pose.platform),
         })
     }
 }

@@ -91,6 +91,9 @@ mod map;
 
 pub use config::{KinematicsMode, Mount, RotationMode, ScaleConfig, Translation};
 pub use error::Error;
-pub use fit::{AxisFit, AxisTargets, FactorFit, FitReport, LimitRef, Plan, QuantityFit, Tick, fit};
+pub use fit::{
+    AxisFit, AxisPositions, AxisTargets, FactorFit, FitReport, LimitRef, Plan, QuantityFit, Tick,
+    TickPosition, fit,
+};
 pub use limits::{AngularAxisLimits, Axis, LinearAxisLimits, PlatformLimits, Quantity};
-pub use map::{Mapper, PlatformMotion, Pose, TerminalMotion};
+pub use map::{Mapper, PlatformMotion, PlatformPosition, Pose, PosePosition, TerminalMotion};

@@ -74,6 +74,30 @@ pub struct Pose {
     pub platform: PlatformMotion,
 }
 
+/// The platform's 4-DOF vector S (eq. 23) at sea scale, link frame, positions only: the
+/// `position` fields of [`PlatformMotion`], bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlatformPosition {
+    /// y_S, m (eq. 25).
+    pub y_s_m: f64,
+    /// z_S, m (eq. 25).
+    pub z_s_m: f64,
+    /// theta_YS, rad, positive = beam down (eq. 24).
+    pub theta_y_rad: f64,
+    /// theta_ZS, rad, positive = beam to the left (eq. 24).
+    pub theta_z_rad: f64,
+}
+
+/// Terminal and platform positions at one instant: the positions of a [`Pose`], bit for bit,
+/// without the derivatives (for long series, where only positions are written).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PosePosition {
+    /// x_L, y_L, z_L (m), theta_XL, theta_YL, theta_ZL (rad), as [`TerminalMotion::position`].
+    pub terminal: [f64; DOF_COUNT],
+    /// S (eqs. 23-25), sea scale.
+    pub platform: PlatformPosition,
+}
+
 /// The per-tick map from ship motion to terminal and platform motion for one [`Mount`].
 ///
 /// Built once (validated); [`map`](Self::map) is allocation-free, does no I/O and is `Copy`.
@@ -126,6 +150,91 @@ impl Mapper {
             KinematicsMode::Exact => self.map_exact(ship),
             KinematicsMode::Paper => Ok(self.map_paper(ship)),
         }
+    }
+
+    /// The positions of [`map`](Self::map) for a ship position alone (body frame, eq. 18: m and
+    /// rad, indexed by [`Dof::index`]), equal to `map`'s bit for bit: the same operations in
+    /// the same order, without the velocity and acceleration chains (about a quarter of the
+    /// work in `exact` mode).
+    ///
+    /// # Errors
+    /// As [`map`](Self::map): [`Error::NonFiniteMotion`] (quantity position),
+    /// [`Error::BeamParallelToPlane`].
+    pub fn map_position(&self, position: &[f64; DOF_COUNT]) -> Result<PosePosition, Error> {
+        for dof in Dof::ALL {
+            let value = position[dof.index()];
+            if !value.is_finite() {
+                return Err(Error::NonFiniteMotion {
+                    dof,
+                    quantity: Quantity::Position,
+                    value,
+                });
+            }
+        }
+        let b2l = self.link_to_body.transpose();
+        let p = b2l * Vector3::new(position[0], position[1], position[2]);
+        match self.mount.mode {
+            KinematicsMode::Exact => self.map_position_exact(p, position),
+            KinematicsMode::Paper => {
+                let th = b2l * Vector3::new(position[3], position[4], position[5]);
+                Ok(self.map_position_paper(p, th))
+            }
+        }
+    }
+
+    /// `paper` mode, positions only: the position lines of [`map_paper`](Self::map_paper).
+    fn map_position_paper(&self, p: Vector3<f64>, th: Vector3<f64>) -> PosePosition {
+        let (x0, y0, z0) = (self.r0.x, self.r0.y, self.r0.z);
+        let xl = p.x + z0 * th.y + y0 * th.z;
+        let yl = p.y + z0 * th.x + x0 * th.z;
+        let zl = p.z + y0 * th.x + x0 * th.y;
+        let lever = x0 + xl;
+        PosePosition {
+            terminal: [xl, yl, zl, th.x, th.y, th.z],
+            platform: PlatformPosition {
+                y_s_m: yl + lever * th.z,
+                z_s_m: zl + lever * th.y,
+                theta_y_rad: th.y,
+                theta_z_rad: th.z,
+            },
+        }
+    }
+
+    /// `exact` mode, positions only: the position lines of [`map_exact`](Self::map_exact).
+    fn map_position_exact(
+        &self,
+        p: Vector3<f64>,
+        position: &[f64; DOF_COUNT],
+    ) -> Result<PosePosition, Error> {
+        let r = rz(position[5]) * ry(position[4]) * rx(position[3]);
+        let t = self.link_to_body;
+        let rl = t.transpose() * r * t;
+        let q = p + rl * self.r0;
+        let (dx, dy, dz) = (rl[(0, 0)], rl[(1, 0)], rl[(2, 0)]);
+        if dx.abs() < MIN_BEAM_X || !dx.is_finite() {
+            return Err(Error::BeamParallelToPlane { beam_x: dx });
+        }
+        // As hypot(), atan2(), quotient() and cross() below take their positions.
+        let horiz = (dx * dx + dy * dy).sqrt();
+        let theta_y = (-dz).atan2(horiz);
+        let theta_z = dy.atan2(dx);
+        let lambda = q.x / dx;
+        Ok(PosePosition {
+            terminal: [
+                q.x - self.r0.x,
+                q.y - self.r0.y,
+                q.z - self.r0.z,
+                rl[(2, 1)].atan2(rl[(2, 2)]),
+                theta_y,
+                theta_z,
+            ],
+            platform: PlatformPosition {
+                y_s_m: (q.y + -(lambda * dy)) - self.r0.y,
+                z_s_m: (q.z + -(lambda * dz)) - self.r0.z,
+                theta_y_rad: theta_y,
+                theta_z_rad: theta_z,
+            },
+        })
     }
 
     /// Ship translation and rotation vector, each turned into the link frame: `[p, theta]` as

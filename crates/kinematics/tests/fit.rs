@@ -423,3 +423,76 @@ fn invalid_parameters_are_refused() {
         "ship roll velocity is inf, which is not a finite number"
     );
 }
+
+// The positions-only path (`Plan::tick_position`, used by `platformd synth`) gives the positions
+// of `Plan::tick` bit for bit, in both modes and both rotation treatments (saturate clips), and
+// the same error for a non-finite position.
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+    #[test]
+    fn tick_position_equals_the_positions_of_tick(
+        motion in sines(5.0, 0.5),
+        r0 in prop::array::uniform3(-20.0..20.0f64),
+        bearing in -3.2..3.2f64,
+        paper in any::<bool>(),
+        saturate in any::<bool>(),
+        margin in 0.0..0.5f64,
+    ) {
+        let mode = if paper { KinematicsMode::Paper } else { KinematicsMode::Exact };
+        let m = mapper(r0[0], r0[1], r0[2], bearing, mode);
+        let rotation = if saturate { RotationMode::Saturate } else { RotationMode::Scale };
+        let config = ScaleConfig { translation: Translation::Auto, margin, rotation };
+        let run = motion.run(120.0, 1200);
+        let Ok(plan) = fit(&m, &paper_limits(), &config, &run) else {
+            return Ok(()); // saturate may refuse a travel that cannot fit; tick is not defined
+        };
+        // Larger angles than the fit saw, so that saturate clips.
+        for ship in run.iter().map(|s| {
+            let mut s = *s;
+            s.position[4] *= 2.0;
+            s.position[5] *= 2.0;
+            s
+        }) {
+            let full = plan.tick(&ship);
+            let pos = plan.tick_position(&ship.position);
+            let (full, pos) = match (full, pos) {
+                (Ok(f), Ok(p)) => (f, p),
+                (Err(a), Err(b)) => {
+                    prop_assert_eq!(a.to_string(), b.to_string());
+                    continue;
+                }
+                (f, p) => return Err(TestCaseError::fail(format!("{f:?} vs {p:?}"))),
+            };
+            let want = [
+                full.terminal.position.as_slice(),
+                &[
+                    full.platform.y_s.position,
+                    full.platform.z_s.position,
+                    full.platform.theta_y.position,
+                    full.platform.theta_z.position,
+                    full.targets.level.position,
+                    full.targets.lift.position,
+                    full.targets.swing.position,
+                    full.targets.rotary.position,
+                ],
+            ]
+            .concat();
+            let (p, g) = (pos.pose.platform, pos.targets);
+            let got = [
+                pos.pose.terminal.as_slice(),
+                &[
+                    p.y_s_m, p.z_s_m, p.theta_y_rad, p.theta_z_rad,
+                    g.level_m, g.lift_m, g.swing_rad, g.rotary_rad,
+                ],
+            ]
+            .concat();
+            for (i, (a, b)) in got.iter().zip(&want).enumerate() {
+                prop_assert_eq!(a.to_bits(), b.to_bits(), "value {}: {} vs {}", i, a, b);
+            }
+        }
+        let mut bad = run[0].position;
+        bad[3] = f64::NAN;
+        let full = plan.tick(&pose(bad)).expect_err("NaN").to_string();
+        prop_assert_eq!(plan.tick_position(&bad).expect_err("NaN").to_string(), full);
+    }
+}
