@@ -164,6 +164,9 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
+        /// A/A: a second bare loop in the daemon's place (the machine's own spread).
+        #[arg(long, hide = true)]
+        control: bool,
     },
     /// Rebuild a complete, indexed .mcap from the .mcap.partial log of a killed run.
     Recover {
@@ -570,12 +573,14 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             config,
             profile,
             format,
+            control,
         }) => {
             let report = daemon::bench_tick::run(&daemon::bench_tick::BenchOptions {
                 hz,
                 duration_s,
                 config,
                 profile,
+                control,
             })?;
             match format {
                 Format::Json => println!("{}", serde_json::to_string_pretty(&report.to_json())?),

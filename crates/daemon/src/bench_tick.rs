@@ -18,6 +18,10 @@
 //! virtual controllers and logger before that, as `platformd --simulate` does, so only the tick
 //! thread is real-time. Both loops' clocks start at their first tick, so the daemon's
 //! connection time is not counted as missed ticks (a real run counts it).
+//!
+//! With `control` (`--control`, hidden) a second bare loop, [`LoopKind::Control`], takes the
+//! daemon's place: an A/A run whose ratios show how far two identical loops differ on this
+//! machine at this moment, the noise floor against which a daemon/bare ratio is read.
 
 use crate::config::Config;
 use crate::log::{Logger, RunInfo};
@@ -52,6 +56,8 @@ pub struct BenchOptions {
     pub config: Option<PathBuf>,
     /// Sea-state profile the daemon runs (None: [`BUILTIN_PROFILE`]).
     pub profile: Option<PathBuf>,
+    /// Run a second bare loop ([`LoopKind::Control`]) in the daemon's place: A/A.
+    pub control: bool,
 }
 
 /// Which loop a run timed.
@@ -61,6 +67,8 @@ pub enum LoopKind {
     Bare,
     /// The daemon's runner with virtual controllers.
     Daemon,
+    /// The bare loop again, in the daemon's place (`control`): the machine's own spread.
+    Control,
 }
 
 impl LoopKind {
@@ -69,6 +77,7 @@ impl LoopKind {
         match self {
             LoopKind::Bare => "bare",
             LoopKind::Daemon => "daemon",
+            LoopKind::Control => "control",
         }
     }
 }
@@ -161,7 +170,8 @@ pub struct BenchReport {
     pub load_average: [Option<[f64; 3]>; 2],
     /// What `[realtime]` did on the loops' threads (the first run's; they all apply the same).
     pub realtime: RealtimeReport,
-    /// The four runs in order: bare, daemon, bare, daemon.
+    /// The four runs in order: bare, daemon, bare, daemon (control in the daemon's place with
+    /// `control`).
     pub runs: Vec<LoopRun>,
 }
 
@@ -216,18 +226,20 @@ pub fn run(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
     let load_start = load_average();
     let mut runs = Vec::with_capacity(4);
     let mut realtime = None;
-    for kind in [
-        LoopKind::Bare,
-        LoopKind::Daemon,
-        LoopKind::Bare,
-        LoopKind::Daemon,
-    ] {
+    let other = if opts.control {
+        LoopKind::Control
+    } else {
+        LoopKind::Daemon
+    };
+    for kind in [LoopKind::Bare, other, LoopKind::Bare, other] {
         let duration = Duration::from_secs_f64(opts.duration_s);
         let rt = config.realtime;
         let job: Box<dyn FnOnce() -> RunResult + Send> = match kind {
-            LoopKind::Bare => Box::new(move || {
+            LoopKind::Bare | LoopKind::Control => Box::new(move || {
                 let report = crate::realtime::apply(&rt);
-                Ok((bare_loop(period, duration), report))
+                let mut run = bare_loop(period, duration);
+                run.kind = kind;
+                Ok((run, report))
             }),
             LoopKind::Daemon => {
                 let (plan, setup, config, dir) =
@@ -432,10 +444,20 @@ impl BenchReport {
         self.runs.iter().filter(move |r| r.kind == kind)
     }
 
-    /// Daemon over bare for each ABAB pair (run 2 / run 1, run 4 / run 3).
+    /// The loop in the daemon's place: [`LoopKind::Daemon`], or [`LoopKind::Control`] in an
+    /// A/A run.
+    pub fn other(&self) -> LoopKind {
+        if self.of(LoopKind::Control).next().is_some() {
+            LoopKind::Control
+        } else {
+            LoopKind::Daemon
+        }
+    }
+
+    /// Daemon (or control) over bare for each ABAB pair (run 2 / run 1, run 4 / run 3).
     pub fn pair_ratios(&self) -> Vec<Ratio> {
         self.of(LoopKind::Bare)
-            .zip(self.of(LoopKind::Daemon))
+            .zip(self.of(self.other()))
             .map(|(b, d)| {
                 let (bf, df) = (b.lateness.figures(), d.lateness.figures());
                 Ratio {
@@ -518,7 +540,7 @@ impl BenchReport {
             m.insert("missed_ticks".into(), min_median_max(missed));
             serde_json::Value::Object(m)
         };
-        json!({
+        let mut j = json!({
             "hz": self.hz,
             "duration_s": self.duration_s,
             "config": self.config.as_ref().map(|p| p.display().to_string()),
@@ -530,7 +552,11 @@ impl BenchReport {
             "ratios": ratios,
             "bare": spread(LoopKind::Bare),
             "daemon": spread(LoopKind::Daemon),
-        })
+        });
+        if self.other() == LoopKind::Control {
+            j["control"] = spread(LoopKind::Control);
+        }
+        j
     }
 
     /// The report as a table for a person.
@@ -544,8 +570,13 @@ impl BenchReport {
         };
         let _ = writeln!(
             s,
-            "bench-tick: {} Hz, {} s per run, bare loop and daemon tick back to back (ABAB)",
-            self.hz, self.duration_s
+            "bench-tick: {} Hz, {} s per run, bare loop and {} back to back (ABAB)",
+            self.hz,
+            self.duration_s,
+            match self.other() {
+                LoopKind::Control => "a second bare loop (control)",
+                _ => "daemon tick",
+            }
         );
         let _ = writeln!(
             s,
@@ -594,7 +625,8 @@ impl BenchReport {
         let show = |r: Option<f64>| r.map_or("-".to_owned(), |v| format!("{v:.2}"));
         let _ = writeln!(
             s,
-            "\ndaemon/bare   p50     p99     p99.9   max     missed/deadline"
+            "\n{:<13} p50     p99     p99.9   max     missed/deadline",
+            format!("{}/bare", self.other().name())
         );
         for (i, r) in self.pair_ratios().iter().enumerate() {
             let _ = writeln!(
@@ -612,7 +644,7 @@ impl BenchReport {
         let medians: Vec<String> = (0..4)
             .map(|i| {
                 show(ratio(
-                    self.median_figure(LoopKind::Daemon, i),
+                    self.median_figure(self.other(), i),
                     self.median_figure(LoopKind::Bare, i),
                 ))
             })
@@ -703,6 +735,42 @@ mod tests {
         assert_eq!(j["load_average"]["end"], serde_json::Value::Null);
         let t = report().to_text();
         assert!(t.contains("runs 2/1     1.00    1.10"), "{t}");
+    }
+
+    // A/A: the second bare loop's runs take the daemon's place in the ratios, the text and
+    // the JSON; a real control run of 100 ms per loop at 50 Hz gives four bare-loop runs.
+    #[test]
+    fn control_runs_take_the_daemons_place() {
+        let mut r = report();
+        for i in [1, 3] {
+            r.runs[i] = LoopRun {
+                kind: LoopKind::Control,
+                retransmits: None,
+                ending: None,
+                connect_attempts: None,
+                ..r.runs[i].clone()
+            };
+        }
+        assert_eq!(r.other(), LoopKind::Control);
+        assert!((r.pair_ratios()[0].lateness[1].expect("p99") - 1.1).abs() < 1e-12);
+        let j = r.to_json();
+        assert_eq!(j["control"]["missed_ticks"]["max"], 3.0);
+        assert!(r.to_text().contains("control/bare"), "{}", r.to_text());
+        assert_eq!(report().to_json().get("control"), None);
+
+        let real = super::run(&BenchOptions {
+            hz: 50.0,
+            duration_s: 0.1,
+            config: None,
+            profile: None,
+            control: true,
+        })
+        .expect("runs");
+        let kinds: Vec<_> = real.runs.iter().map(|r| r.kind).collect();
+        use LoopKind::{Bare, Control};
+        assert_eq!(kinds, [Bare, Control, Bare, Control]);
+        assert!(real.runs.iter().all(|r| r.deadlines() == 6));
+        assert_eq!(real.pair_ratios().len(), 2);
     }
 
     #[test]
