@@ -135,7 +135,7 @@ _platformd() {
             return 0
             ;;
         platformd__subcmd__bench__subcmd__tick)
-            opts="-h --hz --duration-s --config --profile --format --help"
+            opts="-h --hz --duration-s --config --profile --format --control --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0

@@ -95,6 +95,7 @@ complete -c platformd -n "__fish_platformd_using_subcommand bench-tick" -l confi
 complete -c platformd -n "__fish_platformd_using_subcommand bench-tick" -l profile -d 'Sea-state profile the daemon runs; default: the built-in calm profile' -r -F
 complete -c platformd -n "__fish_platformd_using_subcommand bench-tick" -l format -d 'Output format' -r -f -a "json\t''
 text\t''"
+complete -c platformd -n "__fish_platformd_using_subcommand bench-tick" -l control -d 'A/A: a second bare loop in the daemon\'s place (the machine\'s own spread)'
 complete -c platformd -n "__fish_platformd_using_subcommand bench-tick" -s h -l help -d 'Print help'
 complete -c platformd -n "__fish_platformd_using_subcommand recover" -l out -d 'Write here (must not exist; default: the name without `.partial`, or NAME-recovered.mcap when that is taken)' -r -F
 complete -c platformd -n "__fish_platformd_using_subcommand recover" -l keep -d 'Keep the `.partial` (default: removed once the new file is written and synced)'
