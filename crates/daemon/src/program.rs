@@ -171,6 +171,19 @@ pub enum ProgramChange {
     Reloaded,
 }
 
+/// The program's time grid and fade lengths.
+#[derive(Debug, Clone, Copy)]
+struct Timing {
+    /// Tick period, s.
+    dt_s: f64,
+    /// The tick at campaign time 0.
+    start_tick: u64,
+    /// Cross-fade into each segment after the first, s.
+    transition_s: f64,
+    /// Cross-fade into a reloaded profile, s.
+    reload_fade_s: f64,
+}
+
 /// The run's program: segments, their tracks, the cross-fade in progress.
 #[derive(Debug, Clone)]
 pub struct Program {
@@ -182,10 +195,7 @@ pub struct Program {
     current: Track,
     index: usize,
     fade: Option<Fade>,
-    transition_s: f64,
-    reload_fade_s: f64,
-    start_tick: u64,
-    dt_s: f64,
+    timing: Timing,
     finished: bool,
     waiting_reload: Option<RunPlan>,
 }
@@ -212,10 +222,12 @@ impl Program {
             current: Track::new(plan, 0.0, dt_s),
             index: 0,
             fade: None,
-            transition_s: 0.0,
-            reload_fade_s: reload_fade_s.max(0.0),
-            start_tick: 0,
-            dt_s,
+            timing: Timing {
+                dt_s,
+                start_tick: 0,
+                transition_s: 0.0,
+                reload_fade_s: reload_fade_s.max(0.0),
+            },
             finished: false,
             waiting_reload: None,
         }
@@ -279,10 +291,12 @@ impl Program {
             current,
             index: 0,
             fade: None,
-            transition_s: campaign.transition_s,
-            reload_fade_s: campaign.transition_s,
-            start_tick: 0,
-            dt_s,
+            timing: Timing {
+                dt_s,
+                start_tick: 0,
+                transition_s: campaign.transition_s,
+                reload_fade_s: campaign.transition_s,
+            },
             finished: false,
             waiting_reload: None,
         }
@@ -321,12 +335,12 @@ impl Program {
 
     /// Campaign time 0 is tick `tick` (the ramp-in starts).
     pub fn start_at(&mut self, tick: u64) {
-        self.start_tick = tick;
+        self.timing.start_tick = tick;
     }
 
     /// Campaign time of tick `tick`, s.
     pub fn time_of(&self, tick: u64) -> f64 {
-        tick.saturating_sub(self.start_tick) as f64 * self.dt_s
+        tick.saturating_sub(self.timing.start_tick) as f64 * self.timing.dt_s
     }
 
     /// A re-planned profile for the current segment: it takes over at the same local time with
@@ -359,8 +373,14 @@ impl Program {
         &mut self,
         tick: u64,
     ) -> Result<(MotionSample, ProgramChange), kinematics::Error> {
-        let k = tick.saturating_sub(self.start_tick);
-        let t = k as f64 * self.dt_s;
+        let Timing {
+            dt_s,
+            start_tick,
+            transition_s,
+            reload_fade_s,
+        } = self.timing;
+        let k = tick.saturating_sub(start_tick);
+        let t = k as f64 * dt_s;
         let mut change = ProgramChange::None;
         if self.campaign && self.index + 1 < self.segments.len() {
             let next = self.index + 1;
@@ -368,10 +388,10 @@ impl Program {
                 && let Some(track) = self.pending[next].take()
             {
                 let from = std::mem::replace(&mut self.current, track);
-                self.fade = (self.transition_s > 0.0).then(|| Fade {
+                self.fade = (transition_s > 0.0).then(|| Fade {
                     from,
                     start_s: self.segments[next].start_s,
-                    length_s: self.transition_s,
+                    length_s: transition_s,
                 });
                 change = ProgramChange::Next {
                     ended: self.index,
@@ -389,11 +409,11 @@ impl Program {
         {
             let start = self.segments[self.index].start_s;
             self.segments[self.index].profile = plan.profile.name.clone();
-            let from = std::mem::replace(&mut self.current, Track::new(plan, start, self.dt_s));
-            self.fade = (self.reload_fade_s > 0.0).then_some(Fade {
+            let from = std::mem::replace(&mut self.current, Track::new(plan, start, dt_s));
+            self.fade = (reload_fade_s > 0.0).then_some(Fade {
                 from,
                 start_s: t,
-                length_s: self.reload_fade_s,
+                length_s: reload_fade_s,
             });
             change = ProgramChange::Reloaded;
         }
