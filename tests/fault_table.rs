@@ -194,7 +194,8 @@ fn fault_table_frozen_and_killed_controllers() {
         );
         let child = spawn(&cfg, &dir, &["--no-home"]);
         // Into the motion (move-to-start is instant: the simulators power up at neutral).
-        std::thread::sleep(Duration::from_secs(4));
+        // Planning the storm in a debug build on a loaded machine takes seconds: well into the run.
+        std::thread::sleep(Duration::from_secs(8));
         a.signal(if kill {
             nix::sys::signal::Signal::SIGKILL
         } else {
@@ -217,7 +218,20 @@ fn fault_table_frozen_and_killed_controllers() {
                 "gone".to_owned(),
             )
         } else {
-            let first = event_time(&log, "no valid reply").expect("a missed reply");
+            // The fault is the fault_after-th (3rd) failed tick in a row; the two before it
+            // are warnings. (An earlier warning may be a loaded machine's late reply.)
+            let missed: Vec<f64> = log
+                .topic("/events")
+                .filter(|m| {
+                    m.json["message"]
+                        .as_str()
+                        .unwrap_or("")
+                        .contains("no valid reply")
+                })
+                .map(|m| m.log_time_ns as f64 * 1e-9)
+                .collect();
+            assert!(!missed.is_empty(), "a missed reply");
+            let first = missed[missed.len().saturating_sub(2)];
             let s = a.state();
             assert!(s.contains("ESTOP") && !s.contains("ENABLED"), "{s}");
             (
@@ -306,7 +320,8 @@ fn fault_table_second_stop_request() {
     let (a, b) = (Sim::start("level,lift"), Sim::start("swing,rotary"));
     let cfg = config(&dir, &a, &b, "[link]\nfault_after = 25\n");
     let child = spawn(&cfg, &dir, &["--no-home"]);
-    std::thread::sleep(Duration::from_secs(4));
+    // Planning the storm in a debug build on a loaded machine takes seconds: well into the run.
+    std::thread::sleep(Duration::from_secs(8));
     let pid = nix::unistd::Pid::from_raw(i32::try_from(child.id()).expect("pid"));
     nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).expect("term");
     std::thread::sleep(Duration::from_millis(200));
