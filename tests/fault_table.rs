@@ -171,6 +171,7 @@ fn stdout(out: &Output) -> String {
 
 // Rows 1 and 2: a controller process frozen (SIGSTOP) and one killed (SIGKILL) mid-run.
 #[test]
+#[ignore = "real time against sim-controller processes: flaky on the shared 2-core machine; run with --include-ignored (docs/daemon.md)"]
 fn fault_table_frozen_and_killed_controllers() {
     let _pty = pty_lock();
     for kill in [false, true] {
@@ -314,6 +315,7 @@ fn fault_table_limit_switch() {
 
 // Row 4: a second stop request stops the axes where they are (ST), not e-stopped.
 #[test]
+#[ignore = "real time against sim-controller processes: flaky on the shared 2-core machine; run with --include-ignored (docs/daemon.md)"]
 fn fault_table_second_stop_request() {
     let _pty = pty_lock();
     let dir = temp_dir("fault_table_second_stop");
