@@ -226,7 +226,7 @@ fn fault_table_frozen_and_killed_controllers() {
             // The fault is the fault_after-th (3rd) failed tick in a row; the two before it
             // are warnings. (An earlier warning may be a loaded machine's late reply.)
             let missed: Vec<f64> = log
-                .topic("/events")
+                .topic(daemon::logformat::Topic::Events)
                 .filter(|m| {
                     m.json["message"]
                         .as_str()

@@ -396,6 +396,7 @@ fn feed_sentences_parse_and_match_the_logged_motion() {
         config.to_str().unwrap_or_default(),
         "--simulate",
         "--fast",
+        "--no-home",
         "--duration-s",
         "6",
         "--log-dir",

@@ -98,7 +98,9 @@ fn a_run_goes_through_every_phase_in_order_and_parks_exactly_at_neutral() {
     assert_eq!(summary.missed_ticks, 0, "simulated time misses no tick");
     assert_eq!(summary.retransmits, 0);
     let log = rig.log.drain();
+    // The built-in platform homes level, lift and swing on their lower switches first.
     let order = [
+        Phase::Homing,
         Phase::MoveToStart,
         Phase::RampIn,
         Phase::Run,
