@@ -50,6 +50,17 @@ struct RunArgs {
     /// (a or b; stall, hang-up, drop, corrupt, delay; run time in s). Repeatable.
     #[arg(long, value_parser = daemon::runner::Injection::parse)]
     inject_fault: Vec<daemon::runner::Injection>,
+    /// Serve the run live to Foxglove over its WebSocket protocol on ADDR (IP:PORT, or a port
+    /// on 127.0.0.1; 0 picks one): the log's topics and a 3D model of the platform. Default:
+    /// the config's [live], else off.
+    #[arg(long, value_name = "ADDR", value_parser = daemon::live::parse_addr)]
+    live: Option<std::net::SocketAddr>,
+    /// Say less on stderr: errors only, no start block or status line.
+    #[arg(short, long, action = clap::ArgAction::Count, conflicts_with = "verbose")]
+    quiet: u8,
+    /// Say more on stderr: informational events too (RUST_LOG, when set, filters tracing).
+    #[arg(short, long, action = clap::ArgAction::Count)]
+    verbose: u8,
 }
 
 #[derive(Subcommand, Debug)]
@@ -461,7 +472,10 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 duration_s: cli.run.duration_s,
                 log_dir: cli.run.log_dir,
                 inject: cli.run.inject_fault,
+                live: cli.run.live,
+                verbosity: daemon::console::Verbosity::from_flags(cli.run.quiet, cli.run.verbose),
             };
+            daemon::console::init_tracing(opts.verbosity);
             let flags = daemon::runner::StopFlags::install()?;
             let outcome = daemon::runner::run(&opts, flags)?;
             print_stdout(&outcome.summary.to_text())?;

@@ -34,6 +34,8 @@ struct RawConfig {
     link: Option<RawLink>,
     log: Option<RawLog>,
     realtime: Option<crate::realtime::RawRealtime>,
+    live: Option<crate::live::RawLive>,
+    status_interval_s: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -204,6 +206,10 @@ pub struct Config {
     pub queue_ticks: usize,
     /// Real-time settings of the tick thread (`[realtime]`; all off by default).
     pub realtime: crate::realtime::RealtimeConfig,
+    /// The live view (`[live]`; off by default).
+    pub live: crate::live::LiveConfig,
+    /// How often a status line is printed when stderr is not a terminal, s.
+    pub status_interval_s: f64,
 }
 
 impl Config {
@@ -239,6 +245,8 @@ impl Config {
             log_dir: None,
             queue_ticks: 4096,
             realtime: crate::realtime::RealtimeConfig::default(),
+            live: crate::live::LiveConfig::default(),
+            status_interval_s: crate::console::DEFAULT_STATUS_INTERVAL_S,
         }
     }
 
@@ -507,6 +515,12 @@ impl Config {
             )? as usize;
         }
         c.realtime = crate::realtime::parse(raw.realtime.as_ref(), path, text)?;
+        c.live = crate::live::parse(raw.live.as_ref(), path, text)?;
+        c.status_interval_s = positive(
+            &raw.status_interval_s,
+            "status_interval_s",
+            crate::console::DEFAULT_STATUS_INTERVAL_S,
+        )?;
         Ok(c)
     }
 }

@@ -28,6 +28,9 @@
 //!   complete, indexed `.mcap` from the complete chunks of a `.partial`; [`recover_leftovers`]
 //!   does it for every `.partial` in a log directory that no running logger holds (a running
 //!   logger keeps an exclusive advisory lock on its `.partial`).
+//! - **Others may watch.** [`LogTap`]s given to [`Logger::start_with`] (the live view, the
+//!   console) see every record on the logger thread, before it is written; a tap must not
+//!   block (it hands the record on through a bounded queue of its own, or drops and counts).
 //! - **Faults are visible.** When the logger thread cannot write, [`LogSender::failure`] holds
 //!   the error text (and [`LogSender::failed`] turns true) for the run to print.
 
@@ -124,7 +127,7 @@ pub enum LogError {
     },
     /// A message does not encode as JSON.
     #[error("cannot encode a log message: {0}")]
-    Encode(serde_json::Error),
+    Encode(#[from] serde_json::Error),
     /// The logger thread could not be started.
     #[error("cannot start the logger thread: {0}")]
     Thread(io::Error),
@@ -164,6 +167,47 @@ enum Queued {
 impl std::fmt::Debug for Queued {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("Queued")
+    }
+}
+
+/// A record as a [`LogTap`] sees it.
+#[derive(Debug, Clone, Copy)]
+pub enum Tapped<'a> {
+    /// A tick's record.
+    Tick(&'a TickRecord),
+    /// An event at `deadline_ns` since the start.
+    Event {
+        /// Time since the start of the run, ns.
+        deadline_ns: u64,
+        /// Severity.
+        level: Level,
+        /// The text.
+        message: &'a str,
+    },
+}
+
+/// Something that sees every record the logger writes, on the logger thread, just before it is
+/// written (the live view, the console). It must not block.
+pub trait LogTap: Send {
+    /// One record.
+    fn take(&mut self, item: Tapped<'_>);
+}
+
+/// What a log carries besides the run's identity: the 3D model's geometry and the taps.
+#[derive(Default)]
+pub struct LogExtras {
+    /// Geometry of `/platform/scene`.
+    pub scene: crate::scene::SceneGeometry,
+    /// Watchers of every record.
+    pub taps: Vec<Box<dyn LogTap>>,
+}
+
+impl std::fmt::Debug for LogExtras {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LogExtras")
+            .field("scene", &self.scene)
+            .field("taps", &self.taps.len())
+            .finish()
     }
 }
 
@@ -439,7 +483,18 @@ impl Logger {
         queue_ticks: usize,
         blocking: bool,
     ) -> Result<Logger, LogError> {
-        Logger::start_on(dir, info, queue_ticks, blocking, None)
+        Logger::start_on(dir, info, queue_ticks, blocking, None, LogExtras::default())
+    }
+
+    /// [`Logger::start`] with the scene geometry and taps of `extras`.
+    pub fn start_with(
+        dir: &Path,
+        info: RunInfo,
+        queue_ticks: usize,
+        blocking: bool,
+        extras: LogExtras,
+    ) -> Result<Logger, LogError> {
+        Logger::start_on(dir, info, queue_ticks, blocking, None, extras)
     }
 
     /// [`Logger::start`] on a disk that is full at `capacity` bytes of this file.
@@ -449,6 +504,7 @@ impl Logger {
         queue_ticks: usize,
         blocking: bool,
         capacity: Option<u64>,
+        extras: LogExtras,
     ) -> Result<Logger, LogError> {
         check_dir(dir)?;
         let name = LogName {
@@ -468,7 +524,7 @@ impl Logger {
         let mut out = ChunkFile::new(file);
         out.capacity = capacity;
         let started =
-            Writer::new(out, &info, &partial).and_then(|mut w| w.header(&info).map(|()| w));
+            Writer::new(out, &info, &partial, extras).and_then(|mut w| w.header(&info).map(|()| w));
         let w = match started {
             Ok(w) => w,
             Err(e) => {
@@ -636,10 +692,16 @@ struct Writer {
     buf: Vec<u8>,
     last_flush_wall: Instant,
     last_flush_log_ns: u64,
+    extras: LogExtras,
 }
 
 impl Writer {
-    fn new(out: ChunkFile, info: &RunInfo, path: &Path) -> Result<Writer, LogError> {
+    fn new(
+        out: ChunkFile,
+        info: &RunInfo,
+        path: &Path,
+        extras: LogExtras,
+    ) -> Result<Writer, LogError> {
         let err = |error| LogError::Write {
             path: path.to_owned(),
             error,
@@ -672,6 +734,7 @@ impl Writer {
             buf: Vec::with_capacity(4096),
             last_flush_wall: Instant::now(),
             last_flush_log_ns: 0,
+            extras,
         })
     }
 
@@ -719,8 +782,16 @@ impl Writer {
     }
 
     fn put(&mut self, topic: Topic, log_ns: u64, value: &impl Serialize) -> Result<(), LogError> {
-        self.buf.clear();
-        serde_json::to_writer(&mut self.buf, value).map_err(LogError::Encode)?;
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
+        let r = serde_json::to_writer(&mut buf, value)
+            .map_err(LogError::Encode)
+            .and_then(|()| self.put_bytes(topic, log_ns, &buf));
+        self.buf = buf;
+        r
+    }
+
+    fn put_bytes(&mut self, topic: Topic, log_ns: u64, data: &[u8]) -> Result<(), LogError> {
         self.seq = self.seq.wrapping_add(1);
         let header = MessageHeader {
             channel_id: self.channels[topic as usize],
@@ -729,7 +800,7 @@ impl Writer {
             publish_time: log_ns,
         };
         self.mcap
-            .write_to_known_channel(&header, &self.buf)
+            .write_to_known_channel(&header, data)
             .map_err(|e| self.err(e))?;
         self.messages += 1;
         Ok(())
@@ -739,6 +810,20 @@ impl Writer {
     /// locked, so nothing can take it for a leftover before it has its final name.
     fn run(mut self, rx: Receiver<Queued>) -> Result<(u64, File), LogError> {
         while let Ok(msg) = rx.recv() {
+            for tap in &mut self.extras.taps {
+                tap.take(match &msg {
+                    Queued::Tick(r) => Tapped::Tick(r),
+                    Queued::Event {
+                        deadline_ns,
+                        level,
+                        message,
+                    } => Tapped::Event {
+                        deadline_ns: *deadline_ns,
+                        level: *level,
+                        message,
+                    },
+                });
+            }
             let deadline_ns = match msg {
                 Queued::Tick(r) => {
                     self.write_tick(&r)?;
@@ -786,16 +871,18 @@ impl Writer {
 
     fn write_tick(&mut self, r: &TickRecord) -> Result<(), LogError> {
         let ns = self.start_unix_ns + r.deadline_ns;
-        self.put(Topic::ShipMotion, ns, &r.ship_motion())?;
-        self.put(Topic::TerminalMotion, ns, &r.terminal_motion())?;
-        self.put(Topic::PlatformTarget, ns, &r.platform_target())?;
-        self.put(Topic::PlatformCommand, ns, &r.platform_command())?;
-        self.put(Topic::PlatformFeedback, ns, &r.platform_feedback())?;
-        self.put(Topic::Tick, ns, &r.tick_timing())?;
-        for tf in r.transforms(ns) {
-            self.put(Topic::Tf, ns, &tf)?;
-        }
-        Ok(())
+        let mut buf = std::mem::take(&mut self.buf);
+        let scene = self.extras.scene;
+        let written = crate::logformat::encode_tick(
+            r,
+            ns,
+            &scene,
+            &mut buf,
+            |_| true,
+            |topic, data| self.put_bytes(topic, ns, data),
+        );
+        self.buf = buf;
+        written
     }
 }
 
@@ -846,7 +933,7 @@ mod tests {
         assert!(!tx.failed() && tx.failure().is_none());
         drop(tx);
         let out = logger.finish().expect("finish");
-        assert!(out.path.exists() && out.messages == sent * 8);
+        assert!(out.path.exists() && out.messages == sent * 9);
         let _ = std::fs::remove_dir_all(&dir);
     }
 
@@ -909,7 +996,15 @@ mod tests {
     #[test]
     fn a_full_disk_is_reported_and_leaves_whole_records() {
         let dir = temp_dir("full-disk");
-        let logger = Logger::start_on(&dir, info("full"), 64, true, Some(20_000)).expect("logger");
+        let logger = Logger::start_on(
+            &dir,
+            info("full"),
+            64,
+            true,
+            Some(20_000),
+            LogExtras::default(),
+        )
+        .expect("logger");
         let tx = logger.sender().clone();
         let partial = logger.partial_path().to_owned();
         for i in 0..5000u64 {

@@ -20,6 +20,7 @@
 //! | `/tick` | `platformd.Tick` | [`TickMsg`] | deadline, wake-up jitter, compute time, missed ticks |
 //! | `/events` | `foxglove.Log` | [`EventMsg`] | events and the run summary |
 //! | `/tf` | `foxglove.FrameTransform` | [`FrameTransformMsg`] | `world` -> `ship` and `lab` -> `platform`, two per tick |
+//! | `/platform/scene` | `foxglove.SceneUpdate` | [`SceneUpdateMsg`] | the platform as a 3D model posed from the feedback ([`crate::scene`]), one per tick |
 //! | `/terminal/link` | `platformd.TerminalLink` | [`TerminalLinkMsg`] | the terminal's link status as it arrived (only with a `[terminal]`) |
 //! | `/campaign/segment` | `platformd.CampaignSegment` | [`CampaignSegmentMsg`] | a campaign segment's start or end (only in a campaign) |
 //!
@@ -33,7 +34,13 @@
 //! `schemas/jsonschema/Log.json` and `FrameTransform.json`): the same titles, types, required
 //! fields, `foxglove.LogLevel` as the constants 0 (unknown) to 5 (fatal), and time stamps with
 //! `nsec` bounded to 0..=999 999 999. The official `Log` schema's optional `message_id` and
-//! `lineage` are never written, so they are left out.
+//! `lineage` are never written, so they are left out. The `foxglove.SceneUpdate` schema is the
+//! official `schemas/jsonschema/SceneUpdate.json` as shipped in `src/schemas/` (foxglove-sdk
+//! commit 9ed45b16), tightened the same way: every property required, no other allowed, its
+//! `$comment` dropped ([`scene_update_schema`]).
+//!
+//! [`encode_tick`] is the one list of the messages a tick writes, for the log and the live view
+//! alike.
 //!
 //! Per-axis messages are objects keyed by [`AxisId::name`] (`level`, `lift`, `swing`,
 //! `rotary`); positions are m for linear axes and rad for angular ones, velocities m/s or rad/s.
@@ -110,6 +117,9 @@ pub enum Topic {
     Events,
     /// `/tf`: [`FrameTransformMsg`] (`foxglove.FrameTransform`).
     Tf,
+    /// `/platform/scene`: [`SceneUpdateMsg`] (`foxglove.SceneUpdate`). (Before the optional
+    /// topics: the log indexes its channels by `Topic as usize` over [`Topic::ALL`].)
+    Scene,
     /// `/terminal/link`: [`TerminalLinkMsg`] (only with a `[terminal]`).
     TerminalLink,
     /// `/campaign/segment`: [`CampaignSegmentMsg`] (only in a campaign).
@@ -118,7 +128,7 @@ pub enum Topic {
 
 impl Topic {
     /// Every topic every run writes, in channel order.
-    pub const ALL: [Topic; 8] = [
+    pub const ALL: [Topic; 9] = [
         Topic::ShipMotion,
         Topic::TerminalMotion,
         Topic::PlatformTarget,
@@ -127,6 +137,7 @@ impl Topic {
         Topic::Tick,
         Topic::Events,
         Topic::Tf,
+        Topic::Scene,
     ];
 
     /// The topics a run writes only when it has them: the terminal's link status (a
@@ -147,6 +158,7 @@ impl Topic {
             Topic::Tf => "/tf",
             Topic::TerminalLink => "/terminal/link",
             Topic::CampaignSegment => "/campaign/segment",
+            Topic::Scene => "/platform/scene",
         }
     }
 
@@ -171,6 +183,7 @@ impl Topic {
             Topic::Tf => "foxglove.FrameTransform",
             Topic::TerminalLink => "platformd.TerminalLink",
             Topic::CampaignSegment => "platformd.CampaignSegment",
+            Topic::Scene => "foxglove.SceneUpdate",
         }
     }
 
@@ -256,6 +269,7 @@ impl Topic {
             ),
             Topic::Events => foxglove_log_schema(),
             Topic::Tf => foxglove_frame_transform_schema(),
+            Topic::Scene => scene_update_schema(),
             Topic::TerminalLink => schema_root(
                 self.schema_name(),
                 "The terminal's link status, one record per status line as it arrived, or unknown at the start and after a silence past the bound",
@@ -544,6 +558,41 @@ fn foxglove_frame_transform_schema() -> Value {
             ),
         ],
     )
+}
+
+/// The official `foxglove.SceneUpdate` JSON Schema (foxglove-sdk, schemas/jsonschema).
+const SCENE_UPDATE_OFFICIAL: &str = include_str!("schemas/foxglove.SceneUpdate.json");
+
+/// `foxglove.SceneUpdate`: the official schema with every object's properties required and no
+/// others allowed (as this log's other schemas), and without its `$comment`.
+pub fn scene_update_schema() -> Value {
+    fn tighten(v: &mut Value) {
+        match v {
+            Value::Object(m) => {
+                m.remove("$comment");
+                if m.get("type") == Some(&Value::from("object")) {
+                    let names: Vec<Value> = m
+                        .get("properties")
+                        .and_then(Value::as_object)
+                        .map(|p| p.keys().cloned().map(Value::from).collect())
+                        .unwrap_or_default();
+                    m.insert("required".into(), Value::Array(names));
+                    m.insert("additionalProperties".into(), false.into());
+                }
+                for (k, c) in m.iter_mut() {
+                    if k != "required" {
+                        tighten(c);
+                    }
+                }
+            }
+            Value::Array(a) => a.iter_mut().for_each(tighten),
+            _ => {}
+        }
+    }
+    // The text is compiled in and checked by this module's tests: it always parses.
+    let mut v: Value = serde_json::from_str(SCENE_UPDATE_OFFICIAL).unwrap_or_default();
+    tighten(&mut v);
+    v
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1288,6 +1337,189 @@ pub struct CampaignSegmentMsg {
     pub profile: String,
 }
 
+/// `foxglove.Color`: RGBA, each 0..=1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Color {
+    /// Red, 0..=1.
+    pub r: f64,
+    /// Green, 0..=1.
+    pub g: f64,
+    /// Blue, 0..=1.
+    pub b: f64,
+    /// Alpha, 0..=1.
+    pub a: f64,
+}
+
+/// `foxglove.Pose`: position (m) and orientation in the entity's frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// Position, m.
+    pub position: Vector3,
+    /// Orientation.
+    pub orientation: Quaternion,
+}
+
+/// `foxglove.CubePrimitive`: a box centred on `pose`, `size` m along its axes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CubePrimitive {
+    /// Centre and orientation.
+    pub pose: Pose,
+    /// Edge lengths along x, y, z, m.
+    pub size: Vector3,
+    /// Colour.
+    pub color: Color,
+}
+
+/// `foxglove.CylinderPrimitive`: a cylinder along the pose's z, in a `size` m bounding box.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CylinderPrimitive {
+    /// Centre and orientation.
+    pub pose: Pose,
+    /// Bounding box, m.
+    pub size: Vector3,
+    /// Bottom face diameter over the box's, 0..=1.
+    pub bottom_scale: f64,
+    /// Top face diameter over the box's, 0..=1.
+    pub top_scale: f64,
+    /// Colour.
+    pub color: Color,
+}
+
+/// `foxglove.KeyValuePair`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct KeyValuePair {
+    /// Key.
+    pub key: String,
+    /// Value.
+    pub value: String,
+}
+
+/// `duration` of the Foxglove schemas: seconds and nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct DurationMsg {
+    /// Whole seconds.
+    pub sec: i64,
+    /// Nanoseconds, 0..=999 999 999.
+    pub nsec: u32,
+}
+
+/// `foxglove.SceneEntityDeletion`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneEntityDeletionMsg {
+    /// Entities earlier than this are deleted.
+    pub timestamp: Time,
+    /// 0: the entity `id`; 1: all.
+    #[serde(rename = "type")]
+    pub kind: u8,
+    /// The entity's id.
+    pub id: String,
+}
+
+/// `foxglove.SceneEntity`: one body of the model. The daemon writes cubes and cylinders only;
+/// the other primitive lists are always empty (read as raw JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneEntityMsg {
+    /// When, Unix time.
+    pub timestamp: Time,
+    /// Frame of the poses ([`FRAME_LAB`]).
+    pub frame_id: String,
+    /// Id: an update with the same id replaces the entity.
+    pub id: String,
+    /// Shown for this long (zero: until replaced).
+    pub lifetime: DurationMsg,
+    /// Whether the entity moves with its frame after it was published.
+    pub frame_locked: bool,
+    /// Key/value metadata.
+    pub metadata: Vec<KeyValuePair>,
+    /// `foxglove.ArrowPrimitive`s (none written).
+    pub arrows: Vec<Value>,
+    /// Boxes.
+    pub cubes: Vec<CubePrimitive>,
+    /// `foxglove.SpherePrimitive`s (none written).
+    pub spheres: Vec<Value>,
+    /// Cylinders.
+    pub cylinders: Vec<CylinderPrimitive>,
+    /// `foxglove.LinePrimitive`s (none written).
+    pub lines: Vec<Value>,
+    /// `foxglove.TriangleListPrimitive`s (none written).
+    pub triangles: Vec<Value>,
+    /// `foxglove.TextPrimitive`s (none written).
+    pub texts: Vec<Value>,
+    /// `foxglove.ModelPrimitive`s (none written).
+    pub models: Vec<Value>,
+}
+
+/// `/platform/scene` (`foxglove.SceneUpdate`): the platform's bodies ([`crate::scene`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneUpdateMsg {
+    /// Entities to delete first (none written).
+    pub deletions: Vec<SceneEntityDeletionMsg>,
+    /// Entities to add or replace.
+    pub entities: Vec<SceneEntityMsg>,
+}
+
+/// Every message tick record `r` writes, in channel order, at log time `log_unix_ns`: each
+/// topic `want` accepts is encoded as JSON into `buf` and handed to `emit`; the others are not
+/// encoded at all. The log writes them all; the live view only those a client subscribed to.
+pub fn encode_tick<E: From<serde_json::Error>>(
+    r: &TickRecord,
+    log_unix_ns: u64,
+    scene: &crate::scene::SceneGeometry,
+    buf: &mut Vec<u8>,
+    want: impl Fn(Topic) -> bool,
+    mut emit: impl FnMut(Topic, &[u8]) -> Result<(), E>,
+) -> Result<(), E> {
+    fn one<T: Serialize, E: From<serde_json::Error>>(
+        topic: Topic,
+        value: &T,
+        buf: &mut Vec<u8>,
+        emit: &mut impl FnMut(Topic, &[u8]) -> Result<(), E>,
+    ) -> Result<(), E> {
+        buf.clear();
+        serde_json::to_writer(&mut *buf, value)?;
+        emit(topic, buf)
+    }
+    let ns = log_unix_ns;
+    if want(Topic::ShipMotion) {
+        one(Topic::ShipMotion, &r.ship_motion(), buf, &mut emit)?;
+    }
+    if want(Topic::TerminalMotion) {
+        one(Topic::TerminalMotion, &r.terminal_motion(), buf, &mut emit)?;
+    }
+    if want(Topic::PlatformTarget) {
+        one(Topic::PlatformTarget, &r.platform_target(), buf, &mut emit)?;
+    }
+    if want(Topic::PlatformCommand) {
+        one(
+            Topic::PlatformCommand,
+            &r.platform_command(),
+            buf,
+            &mut emit,
+        )?;
+    }
+    if want(Topic::PlatformFeedback) {
+        one(
+            Topic::PlatformFeedback,
+            &r.platform_feedback(),
+            buf,
+            &mut emit,
+        )?;
+    }
+    if want(Topic::Tick) {
+        one(Topic::Tick, &r.tick_timing(), buf, &mut emit)?;
+    }
+    if want(Topic::Tf) {
+        for tf in r.transforms(ns) {
+            one(Topic::Tf, &tf, buf, &mut emit)?;
+        }
+    }
+    if want(Topic::Scene) {
+        let s = crate::scene::platform_scene(r, scene, ns);
+        one(Topic::Scene, &s, buf, &mut emit)?;
+    }
+    Ok(())
+}
+
 /// A decoded message of any topic.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Message {
@@ -1311,6 +1543,8 @@ pub enum Message {
     TerminalLink(TerminalLinkMsg),
     /// `/campaign/segment`.
     CampaignSegment(CampaignSegmentMsg),
+    /// `/platform/scene`.
+    Scene(SceneUpdateMsg),
 }
 
 impl Message {
@@ -1328,6 +1562,7 @@ impl Message {
             Topic::Tf => Message::Tf(serde_json::from_slice(data)?),
             Topic::TerminalLink => Message::TerminalLink(serde_json::from_slice(data)?),
             Topic::CampaignSegment => Message::CampaignSegment(serde_json::from_slice(data)?),
+            Topic::Scene => Message::Scene(serde_json::from_slice(data)?),
         })
     }
 
@@ -1344,6 +1579,7 @@ impl Message {
             Message::Tf(_) => Topic::Tf,
             Message::TerminalLink(_) => Topic::TerminalLink,
             Message::CampaignSegment(_) => Topic::CampaignSegment,
+            Message::Scene(_) => Topic::Scene,
         }
     }
 }
@@ -1528,6 +1764,14 @@ mod tests {
             (Topic::Tf, v(&tf[0])),
             (Topic::Tf, v(&tf[1])),
             (
+                Topic::Scene,
+                v(&crate::scene::platform_scene(
+                    r,
+                    &crate::scene::SceneGeometry::default(),
+                    1_000_000_000,
+                )),
+            ),
+            (
                 Topic::TerminalLink,
                 v(&TerminalLinkMsg::new(&LinkStatus {
                     state: LinkState::Up,
@@ -1600,6 +1844,7 @@ mod tests {
                 Message::Tf(x) => serde_json::to_value(x),
                 Message::TerminalLink(x) => serde_json::to_value(x),
                 Message::CampaignSegment(x) => serde_json::to_value(x),
+                Message::Scene(x) => serde_json::to_value(x),
             }
             .unwrap_or_default();
             assert_eq!(back, v, "{topic}");

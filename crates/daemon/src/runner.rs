@@ -106,6 +106,10 @@ pub struct RunOptions {
     pub log_dir: Option<PathBuf>,
     /// Faults to inject into the virtual controllers (with `simulate` only).
     pub inject: Vec<Injection>,
+    /// Serve the live view here (`--live`; overrides `[live]`).
+    pub live: Option<std::net::SocketAddr>,
+    /// How much the console says (`-q`, `-v`).
+    pub verbosity: crate::console::Verbosity,
 }
 
 /// A malformed `--inject-fault` value.
@@ -697,6 +701,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             compute: self.tel.compute.clone(),
             axes: self.tel.axes,
             log_dropped: self.io.log.dropped(),
+            live_dropped: None,
             retransmits: self.links.retransmits(),
             log_path: None,
             ending,
@@ -885,12 +890,44 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     // is complete however slow the disk.
     // Logs a killed run left behind become complete, indexed files before this run starts.
     let leftovers = crate::log::recover_leftovers(&log_dir);
-    let logger = Logger::start(
+    let info = run_info(&plan, &config, opts);
+    // The live view and the console see the log's records on the logger thread (their taps),
+    // never the tick's.
+    let scene = crate::scene::SceneGeometry::from_setup(&setup);
+    let live = match opts.live.or(config.live.addr) {
+        Some(addr) => Some(
+            crate::live::Live::start(addr, info.start_unix_ns, scene)
+                .map_err(|e| crate::console::live_error(e, opts.live.is_some(), &setup))?,
+        ),
+        None => None,
+    };
+    let (console, console_tap) = crate::console::Console::start(crate::console::ConsoleOptions {
+        verbosity: opts.verbosity,
+        status_interval_s: config.status_interval_s,
+        duration_s: opts.duration_s,
+        flags: flags.clone(),
+        terminal: None,
+    })
+    .context("cannot start the console thread")?;
+    let mut taps: Vec<Box<dyn crate::log::LogTap>> = vec![Box::new(console_tap)];
+    let live = live.map(|(live, tap)| {
+        taps.push(Box::new(tap));
+        live
+    });
+    let logger = Logger::start_with(
         &log_dir,
-        run_info(&plan, &config, opts),
+        info,
         config.queue_ticks,
         opts.fast,
+        crate::log::LogExtras { scene, taps },
     )?;
+    let block = crate::console::start_block(
+        opts,
+        &config,
+        &plan,
+        logger.partial_path(),
+        live.as_ref().map(crate::live::Live::addr),
+    );
     let sender = logger.sender().clone();
     for (path, r) in &leftovers {
         match r {
@@ -951,6 +988,8 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
             if let Some(h) = hook {
                 runner.set_hook(h);
             }
+            console
+                .block(block + &crate::console::controllers_line(&paths, runner.links().kinds()));
             // [realtime] on this thread, the one that runs the ticks (daemon::realtime).
             crate::realtime::apply(&config.realtime).log(&sender);
             runner.run()
@@ -962,6 +1001,9 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     };
     drop(sender);
     let finished = logger.finish();
+    // The logger is done, so are the taps: the live view and the console have all there is.
+    summary.live_dropped = live.map(crate::live::Live::finish);
+    console.finish();
     if let Some(s) = sim {
         s.stop();
     }
@@ -987,6 +1029,7 @@ fn not_started(e: ConnectError) -> Summary {
         compute: crate::stats::Histogram::new(1, 1),
         axes: PerAxis::default(),
         log_dropped: 0,
+        live_dropped: None,
         retransmits: 0,
         log_path: None,
         ending: Ending::ControllerFault {

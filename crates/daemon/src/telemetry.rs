@@ -40,6 +40,8 @@ pub struct Summary {
     pub axes: PerAxis<AxisSummary>,
     /// Log records lost to a full queue.
     pub log_dropped: u64,
+    /// Records the live view dropped (its queue full); None: no live view.
+    pub live_dropped: Option<u64>,
     /// Retransmissions on the two links.
     pub retransmits: u64,
     /// The log file.
@@ -83,6 +85,9 @@ impl Summary {
                 a.limiting_ticks,
                 a.limiting_events
             );
+        }
+        if let Some(d) = self.live_dropped {
+            let _ = writeln!(s, "live view: {d} records dropped (live queue full)");
         }
         if let Some(p) = &self.log_path {
             let _ = writeln!(s, "log {}", p.display());

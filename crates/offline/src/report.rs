@@ -211,7 +211,8 @@ pub fn read_log(bytes: &[u8]) -> std::result::Result<RunLog, mcap::McapError> {
                     Message::TerminalMotion(_)
                     | Message::Tf(_)
                     | Message::TerminalLink(_)
-                    | Message::CampaignSegment(_) => {}
+                    | Message::CampaignSegment(_)
+                    | Message::Scene(_) => {}
                 }
             }
             _ => {}

@@ -1,0 +1,461 @@
+//! What a run prints on standard error while it runs: one block at start (profile, platform
+//! config, sea state, scale factors and the binding limit, controllers and drivers, log path,
+//! live view), then its status.
+//!
+//! - **On a terminal** (stderr is a tty): one status line, redrawn in place
+//!   [`TTY_REFRESH`] apart: phase, sea time / duration, each axis's position and following
+//!   error (command minus feedback) in the config's units, warnings so far, and in ramp-out and
+//!   park how to stop at once. Warnings are printed above it as they come.
+//! - **Otherwise** (journald, a pipe): a `status:` line at each phase change and every
+//!   `status_interval_s` (platform config, default [`DEFAULT_STATUS_INTERVAL_S`]), and each
+//!   warning as a line; no cursor control.
+//! - `-q`: errors only; `-v`: informational events too. `RUST_LOG` sets the `tracing` filter
+//!   ([`init_tracing`]); without it, `-q`/`-v` choose error/info (default warn).
+//!
+//! No line comes from the tick thread. The logger thread hands every record to a
+//! [`ConsoleTap`] ([`crate::log::LogTap`]), which keeps the latest tick record in a slot and
+//! queues phase changes and events for the console thread (`platformd-console`) with
+//! `try_send` (a full queue drops the line, never waits); the console thread does all the
+//! printing.
+
+use crate::axes::{AxisId, ControllerId, PerController};
+use crate::config::Config;
+use crate::lifecycle::Phase;
+use crate::log::{Level, LogTap, Tapped, TickRecord};
+use crate::logformat::phase_name;
+use crate::run_plan::RunPlan;
+use crate::runner::RunOptions;
+use crate::runner::StopFlags;
+use crate::setup::Setup;
+use std::io::{IsTerminal, Write};
+use std::net::SocketAddr;
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+use stepper::driver::DriverKind;
+
+/// Default of `status_interval_s`: a status line this often when stderr is not a terminal, s.
+pub const DEFAULT_STATUS_INTERVAL_S: f64 = 10.0;
+/// How often the terminal's status line is redrawn.
+pub const TTY_REFRESH: Duration = Duration::from_millis(250);
+/// Lines the console thread may have waiting before the tap drops one.
+const QUEUE: usize = 256;
+
+/// How much the console says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Verbosity {
+    /// `-q`: errors only (no start block, no status).
+    Quiet,
+    /// Start block, status, warnings and errors.
+    #[default]
+    Normal,
+    /// Also informational events.
+    Verbose,
+}
+
+impl Verbosity {
+    /// From the counts of `-q` and `-v` on the command line.
+    pub fn from_flags(quiet: u8, verbose: u8) -> Verbosity {
+        match (quiet, verbose) {
+            (q, _) if q > 0 => Verbosity::Quiet,
+            (_, v) if v > 0 => Verbosity::Verbose,
+            _ => Verbosity::Normal,
+        }
+    }
+
+    fn shows(self, level: Level) -> bool {
+        match self {
+            Verbosity::Quiet => level >= Level::Error,
+            Verbosity::Normal => level >= Level::Warning,
+            Verbosity::Verbose => level >= Level::Info,
+        }
+    }
+}
+
+/// Installs the `tracing` subscriber on stderr: `RUST_LOG` when set, else error (`-q`), warn
+/// or info (`-v`). A second call does nothing.
+pub fn init_tracing(v: Verbosity) {
+    let default = match v {
+        Verbosity::Quiet => "error",
+        Verbosity::Normal => "warn",
+        Verbosity::Verbose => "info",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+// Unboxed on purpose: the queue's slots are preallocated, a Box would allocate per record.
+#[allow(clippy::large_enum_variant)]
+enum Item {
+    Block(String),
+    Phase(TickRecord),
+    Event(Level, String),
+}
+
+/// Shared between the tap and the console thread.
+#[derive(Default)]
+struct Shared {
+    latest: Mutex<Option<TickRecord>>,
+    warnings: AtomicU64,
+    dropped: AtomicU64,
+}
+
+/// The logger thread's side of the console.
+pub struct ConsoleTap {
+    tx: SyncSender<Item>,
+    shared: Arc<Shared>,
+    phase: Option<Phase>,
+}
+
+impl LogTap for ConsoleTap {
+    fn take(&mut self, item: Tapped<'_>) {
+        let queued = match item {
+            Tapped::Tick(r) => {
+                if let Ok(mut l) = self.shared.latest.lock() {
+                    *l = Some(*r);
+                }
+                if self.phase == Some(r.phase) {
+                    return;
+                }
+                self.phase = Some(r.phase);
+                self.tx.try_send(Item::Phase(*r))
+            }
+            Tapped::Event { level, message, .. } => {
+                if level >= Level::Warning {
+                    self.shared.warnings.fetch_add(1, Ordering::Relaxed);
+                }
+                self.tx.try_send(Item::Event(level, message.to_owned()))
+            }
+        };
+        if queued.is_err() {
+            self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// How the console is set up.
+#[derive(Debug, Clone)]
+pub struct ConsoleOptions {
+    /// `-q` / `-v`.
+    pub verbosity: Verbosity,
+    /// Status line interval off a terminal, s.
+    pub status_interval_s: f64,
+    /// Sea time at which the run ramps out, s (None: until stopped).
+    pub duration_s: Option<f64>,
+    /// Stop requests so far (for the "Ctrl-C again" hint).
+    pub flags: Arc<StopFlags>,
+    /// Force terminal mode on or off (None: stderr is a terminal?).
+    pub terminal: Option<bool>,
+}
+
+/// The running console thread.
+pub struct Console {
+    tx: Option<SyncSender<Item>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for Console {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Console")
+    }
+}
+
+impl Console {
+    /// Starts the console thread; returns it and the tap to give the logger.
+    pub fn start(opts: ConsoleOptions) -> std::io::Result<(Console, ConsoleTap)> {
+        let (tx, rx) = sync_channel(QUEUE);
+        let shared = Arc::new(Shared::default());
+        let tty = opts
+            .terminal
+            .unwrap_or_else(|| std::io::stderr().is_terminal());
+        let s = shared.clone();
+        let thread = std::thread::Builder::new()
+            .name("platformd-console".into())
+            .spawn(move || run(rx, s, opts, tty))?;
+        Ok((
+            Console {
+                tx: Some(tx.clone()),
+                thread: Some(thread),
+            },
+            ConsoleTap {
+                tx,
+                shared,
+                phase: None,
+            },
+        ))
+    }
+
+    /// Prints `text` (the start block) from the console thread, unless quiet.
+    pub fn block(&self, text: String) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.try_send(Item::Block(text));
+        }
+    }
+
+    /// Waits for the console thread to print what it was given (the tap must be gone: the
+    /// logger finished) and to clear its status line.
+    pub fn finish(mut self) {
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The status line of record `r`.
+pub fn status_line(r: &TickRecord, duration_s: Option<f64>, warnings: u64, stops: u32) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = write!(s, "{}", phase_name(r.phase));
+    match duration_s {
+        Some(d) => {
+            let _ = write!(s, " {:.1}/{d:.1} s", r.sea_t_s);
+        }
+        None => {
+            let _ = write!(s, " {:.1} s", r.sea_t_s);
+        }
+    }
+    for a in AxisId::ALL {
+        let x = &r.axes[a.index()];
+        let (p, u) = a.display(x.feedback_position);
+        let (e, _) = a.display(x.command_position - x.feedback_position);
+        let _ = write!(s, " | {} {p:.2} {u} err {e:+.3}", a.name());
+    }
+    let _ = write!(s, " | {warnings} warnings");
+    match (r.phase, stops) {
+        (Phase::RampOut | Phase::Park, 1..) => s.push_str(" | Ctrl-C again to stop at once"),
+        (Phase::RampOut, 0) => s.push_str(" | Ctrl-C twice to stop at once"),
+        _ => {}
+    }
+    s
+}
+
+/// The start block without its controllers line: what runs, on which platform, planned how,
+/// logged where, and the live view's address.
+pub fn start_block(
+    opts: &RunOptions,
+    config: &Config,
+    plan: &RunPlan,
+    log: &Path,
+    live: Option<SocketAddr>,
+) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "platformd {}", env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(
+        s,
+        "  profile      {} ({}, seed {})",
+        opts.profile.display(),
+        plan.profile.name,
+        plan.profile.model.seed
+    );
+    let _ = writeln!(
+        s,
+        "  platform     {} ({} Hz tick, ramps {} s)",
+        config.path.as_ref().map_or_else(
+            || "built in (the paper's platform)".to_owned(),
+            |p| p.display().to_string()
+        ),
+        config.tick_hz,
+        config.ramp_s
+    );
+    // The plan's own summary lines: wind and spectrum, band, ship, synthesised sea.
+    let text = plan.to_text();
+    for l in text.lines().skip(1).take(4) {
+        let _ = writeln!(s, "  sea          {l}");
+    }
+    let _ = writeln!(s, "  scale        {}", plan.kinematics.report());
+    let mode = match (opts.simulate, opts.fast) {
+        (true, true) => "virtual controllers, simulated time (--fast)",
+        (true, false) => "virtual controllers, real time",
+        _ => "the configured controllers, real time",
+    };
+    let _ = writeln!(s, "  mode         {mode}");
+    let _ = writeln!(
+        s,
+        "  duration     {}",
+        match opts.duration_s {
+            Some(d) => format!("{d} s of sea time, then ramp out and park"),
+            None => "until stopped (SIGTERM or Ctrl-C ramps out and parks)".into(),
+        }
+    );
+    let _ = writeln!(s, "  log          {}", log.display());
+    if let Some(a) = live {
+        let _ = writeln!(
+            s,
+            "  live view    ws://{a} (Foxglove: Open connection, Foxglove WebSocket; layout docs/foxglove-layout.json)"
+        );
+    }
+    s
+}
+
+/// The start block's last line: each controller's port, driver and axes.
+pub fn controllers_line(paths: &PerController<String>, kinds: PerController<DriverKind>) -> String {
+    let part = |c: ControllerId| {
+        let axes: Vec<&str> = c.axes().iter().map(|a| a.name()).collect();
+        format!(
+            "{} {} on {} ({})",
+            c.key(),
+            kinds[c].name(),
+            paths[c],
+            axes.join(", ")
+        )
+    };
+    format!(
+        "  controllers  {}; {}\n",
+        part(ControllerId::A),
+        part(ControllerId::B)
+    )
+}
+
+/// A live view that cannot start is bad input (exit status 2): `--live`'s when given there,
+/// else the platform config's `[live]`.
+pub fn live_error(
+    e: crate::live::LiveError,
+    from_command_line: bool,
+    setup: &Setup,
+) -> anyhow::Error {
+    if from_command_line {
+        crate::input::CommandLineError::new(format!("--live {}: {e}", e.addr)).into()
+    } else {
+        crate::input::InputError::file(setup.config_path(), format!("live.address: {e}")).into()
+    }
+}
+
+fn run(rx: Receiver<Item>, shared: Arc<Shared>, opts: ConsoleOptions, tty: bool) {
+    let quiet = opts.verbosity == Verbosity::Quiet;
+    let interval = Duration::try_from_secs_f64(opts.status_interval_s)
+        .unwrap_or(Duration::from_secs(10))
+        .max(Duration::from_millis(10));
+    let period = if tty { TTY_REFRESH } else { interval };
+    let mut next = Instant::now() + period;
+    let mut err = std::io::stderr();
+    // Terminal: whether a status line is on screen (cleared before any other output).
+    let mut drawn = false;
+    let line = |shared: &Shared| {
+        let latest = shared.latest.lock().ok().and_then(|l| *l);
+        latest.map(|r| {
+            status_line(
+                &r,
+                opts.duration_s,
+                shared.warnings.load(Ordering::Relaxed),
+                opts.flags.stop_requests.load(Ordering::SeqCst),
+            )
+        })
+    };
+    let clip = |s: String| match std::env::var("COLUMNS")
+        .ok()
+        .and_then(|c| c.parse::<usize>().ok())
+    {
+        Some(c) if c > 1 && s.chars().count() >= c => s.chars().take(c - 1).collect(),
+        _ => s,
+    };
+    loop {
+        let wait = next.saturating_duration_since(Instant::now());
+        let item = match rx.recv_timeout(wait) {
+            Ok(i) => Some(i),
+            Err(RecvTimeoutError::Timeout) => None,
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        let mut out = String::new();
+        if drawn && item.as_ref().is_some_and(|i| !matches!(i, Item::Phase(_))) {
+            out.push_str("\r\x1b[2K");
+            drawn = false;
+        }
+        match item {
+            Some(Item::Block(text)) if !quiet => out.push_str(&text),
+            Some(Item::Phase(r)) if !quiet && !tty => {
+                let w = shared.warnings.load(Ordering::Relaxed);
+                let stops = opts.flags.stop_requests.load(Ordering::SeqCst);
+                out.push_str(&format!(
+                    "status: {}\n",
+                    status_line(&r, opts.duration_s, w, stops)
+                ));
+                next = Instant::now() + period;
+            }
+            Some(Item::Event(level, message)) if opts.verbosity.shows(level) => {
+                out.push_str(&format!("{}: {message}\n", level.name()));
+            }
+            _ => {}
+        }
+        if !quiet && Instant::now() >= next {
+            if let Some(l) = line(&shared) {
+                if tty {
+                    out.push_str(&format!("\r\x1b[2K{}", clip(l)));
+                    drawn = true;
+                } else {
+                    out.push_str(&format!("status: {l}\n"));
+                }
+            }
+            next = Instant::now() + period;
+        } else if tty && !drawn && !quiet {
+            // Put the line back at once after a message above it.
+            if let Some(l) = line(&shared) {
+                out.push_str(&clip(l));
+                drawn = true;
+            }
+        }
+        if !out.is_empty() {
+            let _ = err.write_all(out.as_bytes());
+            let _ = err.flush();
+        }
+    }
+    let lost = shared.dropped.load(Ordering::Relaxed);
+    let mut out = String::new();
+    if drawn {
+        // Leave the last status on screen, ended, so the summary starts on its own line.
+        out.push('\n');
+    }
+    if lost > 0 && !quiet {
+        out.push_str(&format!(
+            "console: {lost} line(s) not shown (console queue full; all are in the log)\n"
+        ));
+    }
+    let _ = err.write_all(out.as_bytes());
+    let _ = err.flush();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn status_lines_say_phase_time_axes_and_how_to_stop() {
+        let mut r = TickRecord {
+            phase: Phase::Run,
+            sea_t_s: 12.34,
+            ..TickRecord::default()
+        };
+        r.axes[AxisId::Level.index()].feedback_position = 0.2;
+        r.axes[AxisId::Level.index()].command_position = 0.2005;
+        r.axes[AxisId::Swing.index()].feedback_position = 0.01;
+        let l = status_line(&r, Some(600.0), 2, 0);
+        assert!(
+            l.starts_with("run 12.3/600.0 s | level 200.00 mm err +0.500"),
+            "{l}"
+        );
+        assert!(
+            l.contains("swing 0.57 deg") && l.ends_with("2 warnings"),
+            "{l}"
+        );
+        r.phase = Phase::RampOut;
+        assert!(status_line(&r, None, 0, 1).ends_with("Ctrl-C again to stop at once"));
+        assert!(status_line(&r, None, 0, 0).ends_with("Ctrl-C twice to stop at once"));
+    }
+
+    #[test]
+    fn verbosity() {
+        assert_eq!(Verbosity::from_flags(1, 1), Verbosity::Quiet);
+        assert_eq!(Verbosity::from_flags(0, 2), Verbosity::Verbose);
+        assert!(!Verbosity::Quiet.shows(Level::Warning) && Verbosity::Quiet.shows(Level::Error));
+        assert!(Verbosity::Normal.shows(Level::Warning) && !Verbosity::Normal.shows(Level::Info));
+        assert!(Verbosity::Verbose.shows(Level::Info));
+    }
+}

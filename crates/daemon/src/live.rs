@@ -1,0 +1,312 @@
+//! The live view: the run's topics over the Foxglove WebSocket protocol (`--live ADDR` or
+//! `[live]` in the platform config; off by default), served by the official Foxglove SDK
+//! (`foxglove` crate, `WebSocketServer`), so Foxglove (Open connection -> Foxglove WebSocket,
+//! `ws://HOST:PORT`) shows the run as it happens, with `docs/foxglove-layout.json`.
+//!
+//! The channels are the log's: every topic of [`Topic::ALL`] with its schema name, JSON Schema
+//! and JSON message encoding from [`crate::logformat`], and the messages are the ones the log
+//! writes ([`crate::logformat::encode_tick`]), stamped with the same log times.
+//!
+//! # Never in the tick's way
+//!
+//! The tick does not know the live view exists. The logger thread hands each record it receives
+//! to a [`LiveTap`] ([`crate::log::LogTap`]), which passes a copy on through a bounded queue
+//! ([`LIVE_QUEUE`] records) with `try_send`: when the queue is full the record is dropped and
+//! counted ([`Live::dropped`], in the run's summary), never waited for. The live thread
+//! (`platformd-live`) encodes only the topics some client subscribed to and gives them to the
+//! SDK, whose server runs on its own tokio threads; each client has a backlog
+//! ([`CLIENT_BACKLOG`] messages) from which the SDK drops the oldest when that client is slow
+//! (the SDK does not report those drops; it logs "outbox for client ... full").
+
+use crate::input::InputError;
+use crate::log::{LogTap, Tapped};
+use crate::logformat::{EventMsg, Level, MESSAGE_ENCODING, SCHEMA_ENCODING, TickRecord, Topic};
+use crate::scene::SceneGeometry;
+use serde::Deserialize;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+use toml::Spanned;
+
+/// The port of a live view given no address (Foxglove's usual WebSocket port).
+pub const DEFAULT_PORT: u16 = 8765;
+/// The address of a live view given none: this machine only.
+pub const DEFAULT_ADDR: SocketAddr = SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), DEFAULT_PORT);
+/// Records the logger thread may queue for the live thread before it drops them, records.
+pub const LIVE_QUEUE: usize = 512;
+/// Messages the SDK buffers per client before it drops that client's oldest.
+pub const CLIENT_BACKLOG: usize = 4096;
+
+/// `[live]` as written in the platform config.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawLive {
+    enabled: Option<bool>,
+    address: Option<Spanned<String>>,
+}
+
+/// The validated `[live]` table: where to serve the live view, if at all (default: off).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LiveConfig {
+    /// The address to serve on (None: no live view).
+    pub addr: Option<SocketAddr>,
+}
+
+/// `ADDR` of `--live ADDR` or `[live] address`: `IP:PORT`, or a bare `PORT` on 127.0.0.1
+/// (port 0: any free port, printed at start).
+pub fn parse_addr(s: &str) -> Result<SocketAddr, String> {
+    let s = s.trim();
+    if let Ok(port) = s.parse::<u16>() {
+        return Ok(SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), port));
+    }
+    s.parse::<SocketAddr>().map_err(|_| {
+        format!("\"{s}\" is not an address: give IP:PORT (127.0.0.1:8765, [::1]:8765) or a port")
+    })
+}
+
+/// Validates `[live]`: the table turns the live view on (`enabled = false` turns it off again);
+/// `address` defaults to [`DEFAULT_ADDR`].
+pub(crate) fn parse(
+    raw: Option<&RawLive>,
+    path: &Path,
+    text: &str,
+) -> Result<LiveConfig, InputError> {
+    let Some(raw) = raw else {
+        return Ok(LiveConfig::default());
+    };
+    let addr = match &raw.address {
+        None => DEFAULT_ADDR,
+        Some(a) => parse_addr(a.get_ref())
+            .map_err(|m| InputError::at(path, text, Some(a.span()), Some("live.address"), m))?,
+    };
+    Ok(LiveConfig {
+        addr: raw.enabled.unwrap_or(true).then_some(addr),
+    })
+}
+
+/// Why the live view could not start (bad input: exit status 2).
+#[derive(Debug, thiserror::Error)]
+#[error("cannot serve the live view on {addr}: {why}")]
+pub struct LiveError {
+    /// The address asked for.
+    pub addr: SocketAddr,
+    /// What went wrong (the address is in use, not on this machine, ...).
+    pub why: String,
+}
+
+/// What the logger thread hands to the live thread.
+// Unboxed on purpose: the queue's slots are preallocated, a Box would allocate per record.
+#[allow(clippy::large_enum_variant)]
+enum Item {
+    Tick(TickRecord),
+    Event {
+        deadline_ns: u64,
+        level: Level,
+        message: String,
+    },
+}
+
+/// The logger thread's side: queues a copy of each record, or drops and counts it.
+pub struct LiveTap {
+    tx: SyncSender<Item>,
+    dropped: Arc<AtomicU64>,
+}
+
+impl LogTap for LiveTap {
+    fn take(&mut self, item: Tapped<'_>) {
+        let item = match item {
+            Tapped::Tick(r) => Item::Tick(*r),
+            Tapped::Event {
+                deadline_ns,
+                level,
+                message,
+            } => Item::Event {
+                deadline_ns,
+                level,
+                message: message.to_owned(),
+            },
+        };
+        if let Err(TrySendError::Full(_)) = self.tx.try_send(item) {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// A running live view: the SDK's server and the live thread.
+pub struct Live {
+    server: foxglove::WebSocketServerHandle,
+    thread: Option<JoinHandle<()>>,
+    dropped: Arc<AtomicU64>,
+    addr: SocketAddr,
+}
+
+impl std::fmt::Debug for Live {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Live").field("addr", &self.addr).finish()
+    }
+}
+
+impl Live {
+    /// Starts the server on `addr` with one channel per topic of [`Topic::ALL`] and the live
+    /// thread; returns it and the tap to give the logger. Log times are `start_unix_ns` plus
+    /// each record's time since the start, as in the log.
+    pub fn start(
+        addr: SocketAddr,
+        start_unix_ns: u64,
+        scene: SceneGeometry,
+    ) -> Result<(Live, LiveTap), LiveError> {
+        let fail = |why: String| LiveError { addr, why };
+        // A context of its own: nothing else in the process logs to these channels.
+        let ctx = foxglove::Context::new();
+        let mut channels = Vec::with_capacity(Topic::ALL.len());
+        for t in Topic::ALL {
+            let schema = foxglove::Schema::new(t.schema_name(), SCHEMA_ENCODING, t.schema_bytes());
+            let ch = ctx
+                .channel_builder(t.name())
+                .message_encoding(MESSAGE_ENCODING)
+                .schema(schema)
+                .build_raw()
+                .map_err(|e| fail(e.to_string()))?;
+            channels.push(ch);
+        }
+        let server = ctx
+            .websocket_server()
+            .name(format!("platformd {}", env!("CARGO_PKG_VERSION")))
+            .bind(addr.ip().to_string(), addr.port())
+            .message_backlog_size(CLIENT_BACKLOG)
+            .start_blocking()
+            .map_err(|e| fail(e.to_string()))?;
+        let bound = SocketAddr::new(addr.ip(), server.port());
+        let (tx, rx) = sync_channel(LIVE_QUEUE);
+        let dropped = Arc::new(AtomicU64::new(0));
+        let thread = std::thread::Builder::new()
+            .name("platformd-live".into())
+            .spawn(move || serve(rx, channels, start_unix_ns, scene))
+            .map_err(|e| fail(format!("cannot start the live thread: {e}")))?;
+        Ok((
+            Live {
+                server,
+                thread: Some(thread),
+                dropped: dropped.clone(),
+                addr: bound,
+            },
+            LiveTap { tx, dropped },
+        ))
+    }
+
+    /// Where it serves (the port chosen when 0 was asked for).
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Records dropped because the live queue was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Clients connected now.
+    pub fn clients(&self) -> usize {
+        self.server.client_count()
+    }
+
+    /// Waits for the live thread to send what it was given (its tap must be gone: the logger
+    /// finished), stops the server and returns the records dropped.
+    pub fn finish(mut self) -> u64 {
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        let dropped = self.dropped();
+        self.server.stop().wait_blocking();
+        dropped
+    }
+}
+
+/// The live thread: encodes each record's subscribed topics and hands them to the SDK.
+fn serve(
+    rx: Receiver<Item>,
+    channels: Vec<Arc<foxglove::RawChannel>>,
+    start_unix_ns: u64,
+    scene: SceneGeometry,
+) {
+    let channel = |t: Topic| {
+        Topic::ALL
+            .iter()
+            .position(|x| *x == t)
+            .map(|i| &channels[i])
+    };
+    let mut buf = Vec::with_capacity(4096);
+    while let Ok(item) = rx.recv() {
+        match item {
+            Item::Tick(r) => {
+                let ns = start_unix_ns + r.deadline_ns;
+                let _ = crate::logformat::encode_tick::<serde_json::Error>(
+                    &r,
+                    ns,
+                    &scene,
+                    &mut buf,
+                    |t| channel(t).is_some_and(|c| c.has_sinks()),
+                    |t, data| {
+                        if let Some(c) = channel(t) {
+                            c.log_with_meta(data, foxglove::PartialMetadata::with_log_time(ns));
+                        }
+                        Ok(())
+                    },
+                );
+            }
+            Item::Event {
+                deadline_ns,
+                level,
+                message,
+            } => {
+                let Some(c) = channel(Topic::Events).filter(|c| c.has_sinks()) else {
+                    continue;
+                };
+                let ns = start_unix_ns + deadline_ns;
+                buf.clear();
+                if serde_json::to_writer(&mut buf, &EventMsg::new(ns, level, message)).is_ok() {
+                    c.log_with_meta(&buf, foxglove::PartialMetadata::with_log_time(ns));
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn addresses() {
+        assert_eq!(
+            parse_addr("9000"),
+            Ok("127.0.0.1:9000".parse().expect("addr"))
+        );
+        assert_eq!(
+            parse_addr("0.0.0.0:8765"),
+            Ok("0.0.0.0:8765".parse().expect("addr"))
+        );
+        assert_eq!(parse_addr("[::1]:1"), Ok("[::1]:1".parse().expect("addr")));
+        assert!(parse_addr("localhost").is_err());
+        assert!(parse_addr("70000").is_err());
+    }
+
+    // The logger thread never waits for the live thread: a full queue drops and counts.
+    #[test]
+    fn a_full_queue_drops_and_counts() {
+        let (tx, rx) = sync_channel(4);
+        let dropped = Arc::new(AtomicU64::new(0));
+        let mut tap = LiveTap {
+            tx,
+            dropped: dropped.clone(),
+        };
+        let r = TickRecord::default();
+        for _ in 0..10 {
+            tap.take(Tapped::Tick(&r));
+        }
+        assert_eq!(dropped.load(Ordering::Relaxed), 6);
+        assert_eq!(rx.try_iter().count(), 4);
+    }
+}
