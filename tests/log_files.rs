@@ -479,8 +479,10 @@ fn validate(schema: &Value, value: &Value, at: &str, errors: &mut Vec<String>) {
     }
 }
 
-const KEYWORDS: [&str; 15] = [
+const KEYWORDS: [&str; 16] = [
     "$schema",
+    // An annotation (foxglove.SceneUpdate's model data is base64): nothing to validate.
+    "contentEncoding",
     "title",
     "description",
     "type",

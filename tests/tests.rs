@@ -6,7 +6,9 @@ mod util;
 
 mod bench_tick;
 mod cli;
+mod console;
 mod daemon_run;
+mod live;
 mod log_files;
 mod no_panic;
 mod offline;

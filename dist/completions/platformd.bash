@@ -101,7 +101,7 @@ _platformd() {
 
     case "${cmd}" in
         platformd)
-            opts="-h -V --profile --config --simulate --fast --duration-s --log-dir --inject-fault --help --version plan synth sim-controller grbl-setup sim-terminal figures sweep report bench-tick recover completions man help"
+            opts="-q -v -h -V --profile --config --simulate --fast --duration-s --log-dir --inject-fault --live --quiet --verbose --help --version plan synth sim-controller grbl-setup sim-terminal figures sweep report bench-tick recover completions man help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -124,6 +124,10 @@ _platformd() {
                     return 0
                     ;;
                 --inject-fault)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --live)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

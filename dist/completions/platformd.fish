@@ -1,6 +1,6 @@
 # Print an optspec for argparse to handle cmd's options that are independent of any subcommand.
 function __fish_platformd_global_optspecs
-    string join \n profile= config= simulate fast duration-s= log-dir= inject-fault= h/help V/version
+    string join \n profile= config= simulate fast duration-s= log-dir= inject-fault= live= q/quiet v/verbose h/help V/version
 end
 
 function __fish_platformd_needs_command
@@ -29,8 +29,11 @@ complete -c platformd -n "__fish_platformd_needs_command" -l config -d 'Platform
 complete -c platformd -n "__fish_platformd_needs_command" -l duration-s -d 'Sea time after which the motion ramps out and the platform parks, s (default: until stopped)' -r
 complete -c platformd -n "__fish_platformd_needs_command" -l log-dir -d 'Directory for the MCAP log (default: the config\'s, else $STATE_DIRECTORY, else ./logs)' -r -F
 complete -c platformd -n "__fish_platformd_needs_command" -l inject-fault -d 'With --simulate: inject a fault into a virtual controller, as CONTROLLER:KIND@SECONDS (a or b; stall, hang-up, drop, corrupt, delay; run time in s). Repeatable' -r
+complete -c platformd -n "__fish_platformd_needs_command" -l live -d 'Serve the run live to Foxglove over its WebSocket protocol on ADDR (IP:PORT, or a port on 127.0.0.1; 0 picks one): the log\'s topics and a 3D model of the platform. Default: the config\'s [live], else off' -r
 complete -c platformd -n "__fish_platformd_needs_command" -l simulate -d 'Run against built-in virtual controllers on pseudo-terminals'
 complete -c platformd -n "__fish_platformd_needs_command" -l fast -d 'With --simulate: run ticks back to back on simulated time'
+complete -c platformd -n "__fish_platformd_needs_command" -s q -l quiet -d 'Say less on stderr: errors only, no start block or status line'
+complete -c platformd -n "__fish_platformd_needs_command" -s v -l verbose -d 'Say more on stderr: informational events too (RUST_LOG, when set, filters tracing)'
 complete -c platformd -n "__fish_platformd_needs_command" -s h -l help -d 'Print help'
 complete -c platformd -n "__fish_platformd_needs_command" -s V -l version -d 'Print version'
 complete -c platformd -n "__fish_platformd_needs_command" -f -a "plan" -d 'Plan a profile and print its components, sea statistics and scale fit'

@@ -137,6 +137,8 @@ impl LogTap for LiveTap {
 
 /// A running live view: the SDK's server and the live thread.
 pub struct Live {
+    // Held for the life of the server: the channels and the server's sink live in it.
+    _ctx: Arc<foxglove::Context>,
     server: foxglove::WebSocketServerHandle,
     thread: Option<JoinHandle<()>>,
     dropped: Arc<AtomicU64>,
@@ -188,6 +190,7 @@ impl Live {
             .map_err(|e| fail(format!("cannot start the live thread: {e}")))?;
         Ok((
             Live {
+                _ctx: ctx,
                 server,
                 thread: Some(thread),
                 dropped: dropped.clone(),

@@ -1,0 +1,268 @@
+//! The live view (`--live`): a real WebSocket client (tungstenite) speaks the Foxglove protocol
+//! (`foxglove.sdk.v1`, what the official SDK's server negotiates) to the real binary running on
+//! the virtual controllers in real time: it reads the advertised channels, subscribes to several,
+//! decodes their binary message frames with the log's own decoder, and stops the run.
+
+use crate::util::{platformd_bin, pty_lock, temp_dir, workspace_root};
+use daemon::logformat::{Message, Topic};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+use tungstenite::client::IntoClientRequest;
+use tungstenite::{Message as Ws, WebSocket};
+
+/// A real-time run with short ramps; its stderr lines arrive on the receiver.
+fn spawn_run(dir: &std::path::Path, extra: &[&str]) -> (Child, Receiver<String>) {
+    let cfg = dir.join("platform.toml");
+    // Tolerant links: a loaded machine must not turn a slow pty round trip into a fault.
+    std::fs::write(&cfg, "ramp_s = 1.0\n[link]\nfault_after = 25\n").expect("config");
+    let mut child = Command::new(platformd_bin())
+        .args([
+            "--profile",
+            &workspace_root()
+                .join("configs/storm.toml")
+                .display()
+                .to_string(),
+            "--config",
+            &cfg.display().to_string(),
+            "--simulate",
+            "--log-dir",
+            &dir.join("logs").display().to_string(),
+        ])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let err = child.stderr.take().expect("stderr");
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    (child, rx)
+}
+
+/// The `ws://` address the start block names.
+fn live_url(lines: &Receiver<String>, seen: &mut Vec<String>) -> String {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline {
+        let Ok(l) = lines.recv_timeout(Duration::from_secs(1)) else {
+            continue;
+        };
+        seen.push(l.clone());
+        if let Some(rest) = l.trim().strip_prefix("live view") {
+            return rest.split_whitespace().next().expect("url").to_owned();
+        }
+    }
+    panic!("no live view address in the start block: {seen:#?}");
+}
+
+fn connect(url: &str) -> WebSocket<TcpStream> {
+    let mut req = url.into_client_request().expect("request");
+    req.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        "foxglove.sdk.v1".parse().expect("header"),
+    );
+    let addr = url.trim_start_matches("ws://");
+    let stream = TcpStream::connect(addr).expect("tcp connect");
+    stream
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .expect("timeout");
+    let (ws, resp) = tungstenite::client(req, stream).expect("websocket handshake");
+    assert_eq!(
+        resp.headers()
+            .get("Sec-WebSocket-Protocol")
+            .and_then(|v| v.to_str().ok()),
+        Some("foxglove.sdk.v1")
+    );
+    ws
+}
+
+#[test]
+fn a_foxglove_client_subscribes_and_decodes_live_messages() {
+    let _pty = pty_lock();
+    let dir = temp_dir("live_client");
+    let (child, lines) = spawn_run(&dir, &["--live", "0"]);
+    let mut seen = Vec::new();
+    let url = live_url(&lines, &mut seen);
+    assert!(url.starts_with("ws://127.0.0.1:"), "{url}");
+    let mut ws = connect(&url);
+
+    // serverInfo, then the advertisements of every topic of the log with the log's schemas.
+    let mut channels: BTreeMap<String, (u64, Value)> = BTreeMap::new();
+    let mut texts = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while channels.len() < Topic::ALL.len() && Instant::now() < deadline {
+        let t = match ws.read() {
+            Ok(Ws::Text(t)) => t,
+            Ok(other) => {
+                texts.push(format!("{other:?}"));
+                continue;
+            }
+            Err(e) => {
+                texts.push(format!("error {e}"));
+                continue;
+            }
+        };
+        texts.push(t.as_str().chars().take(300).collect());
+        let v: Value = serde_json::from_str(&t).expect("JSON");
+        if v["op"] == "advertise" {
+            for c in v["channels"].as_array().expect("channels") {
+                channels.insert(
+                    c["topic"].as_str().expect("topic").to_owned(),
+                    (c["id"].as_u64().expect("id"), c.clone()),
+                );
+            }
+        }
+    }
+    for t in Topic::ALL {
+        let (_, c) = channels
+            .get(t.name())
+            .unwrap_or_else(|| panic!("{t} not advertised: {channels:?} {texts:#?}"));
+        assert_eq!(c["encoding"], "json", "{t}");
+        assert_eq!(c["schemaName"], t.schema_name(), "{t}");
+        assert_eq!(c["schemaEncoding"], "jsonschema", "{t}");
+        let schema: Value =
+            serde_json::from_str(c["schema"].as_str().expect("schema")).expect("schema JSON");
+        assert_eq!(schema, t.schema(), "{t}: the log's schema");
+    }
+
+    // Subscribe to four channels, subscription ids 1..=4.
+    let wanted = [
+        Topic::PlatformFeedback,
+        Topic::Tick,
+        Topic::Scene,
+        Topic::Events,
+    ];
+    let subs: Vec<Value> = wanted
+        .iter()
+        .enumerate()
+        .map(|(i, t)| serde_json::json!({"id": i + 1, "channelId": channels[t.name()].0}))
+        .collect();
+    ws.send(Ws::Text(
+        serde_json::json!({"op": "subscribe", "subscriptions": subs})
+            .to_string()
+            .into(),
+    ))
+    .expect("subscribe");
+
+    let mut got: BTreeMap<Topic, Vec<(u64, Message)>> = BTreeMap::new();
+    let mut stopped = false;
+    let deadline = Instant::now() + Duration::from_secs(90);
+    while Instant::now() < deadline {
+        let ticks_enough = [Topic::PlatformFeedback, Topic::Tick, Topic::Scene]
+            .iter()
+            .all(|t| got.get(t).is_some_and(|v| v.len() >= 20));
+        if ticks_enough && !stopped {
+            // A stop request: its event ("stop requested ...") reaches the client.
+            nix::sys::signal::kill(
+                nix::unistd::Pid::from_raw(child.id() as i32),
+                nix::sys::signal::Signal::SIGINT,
+            )
+            .expect("SIGINT");
+            stopped = true;
+        }
+        let stop_seen = got.get(&Topic::Events).is_some_and(|v| {
+            v.iter().any(
+                |(_, m)| matches!(m, Message::Event(e) if e.message.contains("stop requested")),
+            )
+        });
+        if stopped && stop_seen {
+            break;
+        }
+        match ws.read() {
+            Ok(Ws::Binary(b)) => {
+                assert_eq!(b[0], 1, "opcode MessageData");
+                let sub = u32::from_le_bytes(b[1..5].try_into().expect("4 bytes")) as usize;
+                let log_time = u64::from_le_bytes(b[5..13].try_into().expect("8 bytes"));
+                let topic = wanted[sub - 1];
+                let m = Message::decode(topic, &b[13..]).expect("decodes as the log's message");
+                got.entry(topic).or_default().push((log_time, m));
+            }
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => panic!("websocket: {e}"),
+        }
+    }
+    for t in wanted {
+        assert!(
+            got.contains_key(&t),
+            "{t}: nothing received; {:?}",
+            got.keys()
+        );
+    }
+    // Tick numbers rise, log times with them.
+    let ticks: Vec<(u64, u64)> = got[&Topic::Tick]
+        .iter()
+        .filter_map(|(ns, m)| match m {
+            Message::Tick(t) => Some((*ns, t.tick)),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        ticks.windows(2).all(|w| w[1].0 > w[0].0 && w[1].1 > w[0].1),
+        "{ticks:?}"
+    );
+    // Each scene is the five bodies of the platform.
+    for (_, m) in &got[&Topic::Scene] {
+        let Message::Scene(s) = m else {
+            panic!("not a scene")
+        };
+        let ids: Vec<&str> = s.entities.iter().map(|e| e.id.as_str()).collect();
+        assert_eq!(ids, daemon::scene::ENTITIES);
+    }
+    let events: Vec<String> = got[&Topic::Events]
+        .iter()
+        .filter_map(|(_, m)| match m {
+            Message::Event(e) => Some(e.message.clone()),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        events.iter().any(|e| e.contains("stop requested")),
+        "{events:?}"
+    );
+    drop(ws);
+    let out = child.wait_with_output().expect("ends");
+    assert_eq!(out.status.code(), Some(0), "parks after one SIGINT");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("live view: ") && stdout.contains("records dropped"),
+        "{stdout}"
+    );
+}
+
+// A live address already in use is bad input: exit 2, said plainly, nothing run.
+#[test]
+fn a_live_address_in_use_is_refused() {
+    let _pty = pty_lock();
+    let dir = temp_dir("live_in_use");
+    let held = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    let port = held.local_addr().expect("addr").port();
+    let (child, lines) = spawn_run(&dir, &["--live", &port.to_string(), "--duration-s", "1"]);
+    let out = child.wait_with_output().expect("ends");
+    let err: Vec<String> = lines.iter().collect();
+    assert_eq!(out.status.code(), Some(2), "{err:?}");
+    let text = err.join("\n");
+    assert!(
+        text.contains(&format!("--live 127.0.0.1:{port}"))
+            && text.contains("cannot serve the live view"),
+        "{text}"
+    );
+    assert!(
+        !dir.join("logs").exists()
+            || crate::util::files_ending(&dir.join("logs"), ".mcap").is_empty()
+    );
+}
