@@ -266,3 +266,93 @@ fn a_live_address_in_use_is_refused() {
             || crate::util::files_ending(&dir.join("logs"), ".mcap").is_empty()
     );
 }
+
+/// One real-time run of `duration_s` sea seconds; with `client`, a Foxglove client subscribed
+/// to every advertised channel reads all the while. Returns (wake-up jitter p50, p99, max in
+/// us, missed ticks, messages the client received).
+fn jitter_run(dir: &std::path::Path, duration_s: f64, client: bool) -> (f64, f64, f64, u64, u64) {
+    let d = duration_s.to_string();
+    let (child, lines) = spawn_run(dir, &["--live", "0", "--duration-s", &d]);
+    let mut seen = Vec::new();
+    let url = live_url(&lines, &mut seen);
+    let reader = client.then(|| {
+        std::thread::spawn(move || {
+            let mut ws = connect(&url);
+            let mut received = 0u64;
+            let mut subscribed = std::collections::BTreeSet::new();
+            loop {
+                match ws.read() {
+                    Ok(Ws::Text(t)) => {
+                        let v: Value = serde_json::from_str(&t).unwrap_or_default();
+                        if v["op"] != "advertise" {
+                            continue;
+                        }
+                        let subs: Vec<Value> = v["channels"]
+                            .as_array()
+                            .into_iter()
+                            .flatten()
+                            .filter_map(|c| c["id"].as_u64())
+                            .filter(|id| subscribed.insert(*id))
+                            .map(|id| serde_json::json!({"id": id, "channelId": id}))
+                            .collect();
+                        let _ = ws.send(Ws::Text(
+                            serde_json::json!({"op": "subscribe", "subscriptions": subs})
+                                .to_string()
+                                .into(),
+                        ));
+                    }
+                    Ok(Ws::Binary(_)) => received += 1,
+                    Ok(_) => {}
+                    Err(tungstenite::Error::Io(e))
+                        if matches!(
+                            e.kind(),
+                            std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                        ) => {}
+                    Err(_) => return received,
+                }
+            }
+        })
+    });
+    let out = child.wait_with_output().expect("ends");
+    let received = reader.map_or(0, |r| r.join().unwrap_or(0));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    let num = |after: &str| -> f64 {
+        let i = stdout.find(after).unwrap_or_else(|| panic!("{after}: {stdout}")) + after.len();
+        stdout[i..]
+            .split_whitespace()
+            .next()
+            .and_then(|w| w.trim_end_matches(',').parse().ok())
+            .unwrap_or(f64::NAN)
+    };
+    (
+        num("wake-up jitter p50 "),
+        num("us, p99 "),
+        num("us, max "),
+        num("ticks, ") as u64,
+        received,
+    )
+}
+
+// The measurement behind docs/PERFORMANCE.md's "Live view" section (not a check: it asserts no
+// timing). ABABAB: without a client, then with one subscribed to every topic.
+#[test]
+#[ignore = "a measurement: cargo test -p platformd --test tests live_jitter -- --ignored --nocapture"]
+fn live_jitter_with_and_without_a_client() {
+    let _pty = pty_lock();
+    let dir = temp_dir("live_jitter");
+    let duration_s: f64 = std::env::var("LIVE_JITTER_DURATION_S")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20.0);
+    println!("run client p50_us p99_us max_us missed messages_received");
+    for i in 0..6 {
+        let client = i % 2 == 1;
+        let (p50, p99, max, missed, got) = jitter_run(&dir, duration_s, client);
+        println!(
+            "{} {} {p50:.1} {p99:.1} {max:.1} {missed} {got}",
+            i + 1,
+            if client { "yes" } else { "no" }
+        );
+    }
+}
