@@ -318,7 +318,10 @@ fn jitter_run(dir: &std::path::Path, duration_s: f64, client: bool) -> (f64, f64
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert_eq!(out.status.code(), Some(0), "{stdout}");
     let num = |after: &str| -> f64 {
-        let i = stdout.find(after).unwrap_or_else(|| panic!("{after}: {stdout}")) + after.len();
+        let i = stdout
+            .find(after)
+            .unwrap_or_else(|| panic!("{after}: {stdout}"))
+            + after.len();
         stdout[i..]
             .split_whitespace()
             .next()
@@ -355,4 +358,126 @@ fn live_jitter_with_and_without_a_client() {
             if client { "yes" } else { "no" }
         );
     }
+}
+
+// docs/foxglove-layout.json: its plots read fields the log's messages have (target, command
+// and feedback of every axis), its 3D panel shows /platform/scene, its log panel /events.
+#[test]
+fn the_foxglove_layout_names_real_topics_and_fields() {
+    let text = std::fs::read_to_string(workspace_root().join("docs/foxglove-layout.json"))
+        .expect("layout");
+    let layout: Value = serde_json::from_str(&text).expect("layout is JSON");
+    let panels = layout["configById"].as_object().expect("configById");
+    // A message of each per-tick topic, from the log format itself.
+    let record = daemon::log::TickRecord::default();
+    let sample: BTreeMap<&str, Value> = [
+        (
+            "/platform/target",
+            serde_json::to_value(record.platform_target()),
+        ),
+        (
+            "/platform/command",
+            serde_json::to_value(record.platform_command()),
+        ),
+        (
+            "/platform/feedback",
+            serde_json::to_value(record.platform_feedback()),
+        ),
+    ]
+    .into_iter()
+    .map(|(t, v)| (t, v.expect("json")))
+    .collect();
+    let mut plotted = std::collections::BTreeSet::new();
+    for (id, cfg) in panels {
+        if !id.starts_with("Plot!") {
+            continue;
+        }
+        for p in cfg["paths"].as_array().expect("paths") {
+            let path = p["value"].as_str().expect("path");
+            let (topic, field) = path.split_once('.').expect("topic.field");
+            let mut v = &sample[topic];
+            for part in field.split('.') {
+                v = &v[part];
+            }
+            assert!(v.is_number(), "{path} is a number in {topic}'s message");
+            plotted.insert(path.to_owned());
+        }
+    }
+    for a in daemon::axes::AxisId::ALL {
+        for t in ["target", "command", "feedback"] {
+            let p = format!("/platform/{t}.{}.position", a.name());
+            assert!(plotted.contains(&p), "{p} is plotted");
+        }
+    }
+    assert_eq!(
+        panels["3D!platform"]["topics"]["/platform/scene"]["visible"],
+        true
+    );
+    assert_eq!(
+        panels["RosOut!events"]["topicToRender"],
+        Topic::Events.name()
+    );
+    assert_eq!(Topic::Scene.name(), "/platform/scene");
+    // Every panel the layout places has its config, and every config is placed.
+    let placed: Vec<&str> = text
+        .split('"')
+        .filter(|s| s.contains('!') && panels.contains_key(*s))
+        .collect();
+    assert!(
+        placed.len() >= 2 * panels.len(),
+        "each id in configById and layout"
+    );
+}
+
+// The unit's systemd-analyze score, where systemd's tools are installed: the shipped unit at
+// most 1.2, and the network drop-in (live view, feed) opens only what it says.
+#[test]
+fn the_unit_scores_at_most_1_2() {
+    let root = workspace_root();
+    let score = |unit: &std::path::Path| -> Option<f64> {
+        let out = Command::new("systemd-analyze")
+            .args(["security", "--offline=true", "--no-pager"])
+            .arg(unit)
+            .output()
+            .ok()?;
+        let text = String::from_utf8_lossy(&out.stdout).into_owned()
+            + &String::from_utf8_lossy(&out.stderr);
+        let line = text
+            .lines()
+            .find(|l| l.contains("Overall exposure level"))?;
+        line.split(':')
+            .nth(1)?
+            .split_whitespace()
+            .next()?
+            .parse()
+            .ok()
+    };
+    let Some(base) = score(&root.join("configs/platformd.service")) else {
+        eprintln!("systemd-analyze is not installed: skipped");
+        return;
+    };
+    assert!(base <= 1.2, "exposure {base}");
+    let dir = temp_dir("unit_score");
+    let drop_in = dir.join("platformd.service.d");
+    std::fs::create_dir_all(&drop_in).expect("dir");
+    std::fs::copy(
+        root.join("configs/platformd.service"),
+        dir.join("platformd.service"),
+    )
+    .expect("unit");
+    std::fs::copy(
+        root.join("dist/systemd/network.conf"),
+        drop_in.join("network.conf"),
+    )
+    .expect("drop-in");
+    let with_network = score(&dir.join("platformd.service")).expect("scored");
+    assert!(
+        with_network > base && with_network <= 2.0,
+        "{base} -> {with_network}"
+    );
+    let text = std::fs::read_to_string(root.join("dist/systemd/network.conf")).expect("drop-in");
+    assert!(
+        text.contains("IPAddressDeny=any")
+            && text.contains("RestrictAddressFamilies=AF_UNIX AF_INET AF_INET6")
+    );
 }
