@@ -52,17 +52,28 @@ fn spawn_run(dir: &std::path::Path, extra: &[&str]) -> (Child, Receiver<String>)
 
 /// The `ws://` address the start block names.
 fn live_url(lines: &Receiver<String>, seen: &mut Vec<String>) -> String {
+    try_live_url(lines, seen)
+        .unwrap_or_else(|| panic!("no live view address in the start block: {seen:#?}"))
+}
+
+/// The `ws://` address the start block names; None when the run ended first (an error).
+fn try_live_url(lines: &Receiver<String>, seen: &mut Vec<String>) -> Option<String> {
     let deadline = Instant::now() + Duration::from_secs(60);
     while Instant::now() < deadline {
-        let Ok(l) = lines.recv_timeout(Duration::from_secs(1)) else {
-            continue;
+        let l = match lines.recv_timeout(Duration::from_secs(1)) {
+            Ok(l) => l,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return None,
         };
         seen.push(l.clone());
+        if l.starts_with("error:") {
+            return None;
+        }
         if let Some(rest) = l.trim().strip_prefix("live view") {
-            return rest.split_whitespace().next().expect("url").to_owned();
+            return rest.split_whitespace().next().map(str::to_owned);
         }
     }
-    panic!("no live view address in the start block: {seen:#?}");
+    None
 }
 
 fn connect(url: &str) -> WebSocket<TcpStream> {
@@ -272,9 +283,23 @@ fn a_live_address_in_use_is_refused() {
 /// us, missed ticks, messages the client received).
 fn jitter_run(dir: &std::path::Path, duration_s: f64, client: bool) -> (f64, f64, f64, u64, u64) {
     let d = duration_s.to_string();
-    let (child, lines) = spawn_run(dir, &["--live", "0", "--duration-s", &d]);
-    let mut seen = Vec::new();
-    let url = live_url(&lines, &mut seen);
+    // A loaded machine sometimes fails the connection itself (one attempt per call, as
+    // bench-tick knows): start again, up to three times.
+    let mut attempt = 0;
+    let (child, url) = loop {
+        attempt += 1;
+        let (mut child, lines) = spawn_run(dir, &["--live", "0", "--duration-s", &d]);
+        let mut seen = Vec::new();
+        match try_live_url(&lines, &mut seen) {
+            Some(url) => break (child, url),
+            None if attempt < 3 => {
+                let _ = child.kill();
+                let _ = child.wait();
+                eprintln!("run did not start, again: {seen:?}");
+            }
+            None => panic!("no run started in 3 attempts: {seen:#?}"),
+        }
+    };
     let reader = client.then(|| {
         std::thread::spawn(move || {
             let mut ws = connect(&url);
