@@ -296,6 +296,39 @@ mod tests {
         assert!(parse_addr("70000").is_err());
     }
 
+    // `[live]` turns the live view on (default address), `enabled = false` off again; a bad
+    // address and a bad status_interval_s are located errors naming the key.
+    #[test]
+    fn live_table_and_status_interval() {
+        use crate::config::Config;
+        let p = Path::new("p.toml");
+        let c = Config::parse(p, "[live]\n").expect("valid");
+        assert_eq!(c.live.addr, Some(DEFAULT_ADDR));
+        assert_eq!(
+            c.status_interval_s,
+            crate::console::DEFAULT_STATUS_INTERVAL_S
+        );
+        let c = Config::parse(p, "[live]\naddress = \"9001\"\n").expect("valid");
+        assert_eq!(c.live.addr, Some("127.0.0.1:9001".parse().expect("addr")));
+        let c = Config::parse(p, "[live]\naddress = \"9001\"\nenabled = false\n").expect("valid");
+        assert_eq!(c.live.addr, None);
+        assert_eq!(Config::parse(p, "").expect("valid").live.addr, None);
+        let e = Config::parse(p, "[live]\naddress = \"here\"\n")
+            .expect_err("bad address")
+            .to_string();
+        assert!(
+            e.starts_with("p.toml:2:") && e.contains("live.address"),
+            "{e}"
+        );
+        let e = Config::parse(p, "status_interval_s = 0\n")
+            .expect_err("bad interval")
+            .to_string();
+        assert!(
+            e.contains("status_interval_s") && e.contains("allowed > 0"),
+            "{e}"
+        );
+    }
+
     // The logger thread never waits for the live thread: a full queue drops and counts.
     #[test]
     fn a_full_queue_drops_and_counts() {
