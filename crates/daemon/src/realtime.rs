@@ -124,7 +124,8 @@ pub struct RealtimeReport {
 
 impl RealtimeReport {
     /// Logs the report as `/events` at time 0 (an info event for what was applied, a warning for
-    /// what was not) and writes the warning on stderr too, so an operator sees it at start.
+    /// what was not); the console (`crate::console`) prints the warning on stderr, so an
+    /// operator sees it at start (this runs on the tick thread, which prints nothing).
     pub fn log(&self, log: &LogSender) {
         if !self.applied.is_empty() {
             log.event(
@@ -134,7 +135,6 @@ impl RealtimeReport {
             );
         }
         if let Some(w) = &self.warning {
-            eprintln!("warning: {w}");
             log.event(0, Level::Warning, w.clone());
         }
     }
