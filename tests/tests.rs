@@ -6,9 +6,11 @@ mod util;
 
 mod bench_tick;
 mod cli;
+mod console;
 mod daemon_run;
 mod fault_table;
 mod homing;
+mod live;
 mod log_fault;
 mod log_files;
 mod no_panic;

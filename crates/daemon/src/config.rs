@@ -39,6 +39,8 @@ struct RawConfig {
     feed: Option<toml::Value>,
     terminal: Option<toml::Value>,
     homing: Option<RawHoming>,
+    live: Option<crate::live::RawLive>,
+    status_interval_s: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -231,6 +233,10 @@ pub struct Config {
     pub terminal: Option<crate::terminal::TerminalConfig>,
     /// Homing per axis (`[axes.NAME] home`, `home_speed_*`) and `[homing] timeout_s`.
     pub homing: crate::homing::HomingConfig,
+    /// The live view (`[live]`; off by default).
+    pub live: crate::live::LiveConfig,
+    /// How often a status line is printed when stderr is not a terminal, s.
+    pub status_interval_s: f64,
 }
 
 impl Config {
@@ -271,6 +277,8 @@ impl Config {
             homing: crate::homing::HomingConfig::builtin(
                 Platform::builtin().axes.map(|a| a.continuous),
             ),
+            live: crate::live::LiveConfig::default(),
+            status_interval_s: crate::console::DEFAULT_STATUS_INTERVAL_S,
         }
     }
 
@@ -601,6 +609,12 @@ impl Config {
             }
             c.homing.timeout_s = Some(v);
         }
+        c.live = crate::live::parse(raw.live.as_ref(), path, text)?;
+        c.status_interval_s = positive(
+            &raw.status_interval_s,
+            "status_interval_s",
+            crate::console::DEFAULT_STATUS_INTERVAL_S,
+        )?;
         Ok(c)
     }
 }

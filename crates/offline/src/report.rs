@@ -223,7 +223,7 @@ pub fn read_log(bytes: &[u8]) -> std::result::Result<RunLog, mcap::McapError> {
                     Message::ControllerStatus(c, m) => {
                         log.controller_status[c.index()].push(*m);
                     }
-                    Message::TerminalMotion(_) | Message::Tf(_) => {}
+                    Message::TerminalMotion(_) | Message::Tf(_) | Message::Scene(_) => {}
                 }
             }
             _ => {}
