@@ -21,6 +21,7 @@ fn run_cmd(dir: &std::path::Path, config: &str, extra: &[&str]) -> Command {
         "--config",
         &cfg.display().to_string(),
         "--simulate",
+        "--no-home",
         "--log-dir",
         &dir.join("logs").display().to_string(),
     ])

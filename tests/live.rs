@@ -30,6 +30,7 @@ fn spawn_run(dir: &std::path::Path, extra: &[&str]) -> (Child, Receiver<String>)
             "--config",
             &cfg.display().to_string(),
             "--simulate",
+            "--no-home",
             "--log-dir",
             &dir.join("logs").display().to_string(),
         ])

@@ -278,11 +278,18 @@ pub struct Runner<C: Clock, D: Driver> {
     links: Links<D>,
     tel: Telemetry,
     io: RunIo,
-    next_tick: u64,
+    ticks: TickTimeline,
     goal_wait: GoalWait,
     homing: crate::homing::HomingRun,
+}
+
+/// The tick timeline: tick n is due at `origin` + n periods.
+#[derive(Debug, Clone, Copy)]
+struct TickTimeline {
     /// Clock time of tick 0: when the controllers were connected (connecting takes its time).
     origin: Duration,
+    /// The tick to run next.
+    next: u64,
 }
 
 impl<C: Clock, D: Driver> Runner<C, D> {
@@ -357,9 +364,8 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                 hook: None,
                 reload: None,
             },
-            origin,
+            ticks: TickTimeline { origin, next: 0 },
             setup,
-            next_tick: 0,
             goal_wait: GoalWait::default(),
         })
     }
@@ -417,7 +423,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
     /// deadline has passed), run the tick, hand its record to the logger, ping the watchdog.
     /// Ok(false) once parked. Does not allocate in steady state.
     pub fn step(&mut self) -> Result<bool, Abort> {
-        let n = self.next_tick;
+        let n = self.ticks.next;
         let mut deadline = self.deadline_of(n);
         self.clock.sleep_until(deadline);
         let mut wake = self.clock.now();
@@ -453,13 +459,14 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             self.io.next_watchdog = wake + p;
         }
         self.tel.ticks += 1;
-        self.next_tick = n + 1;
+        self.ticks.next = n + 1;
         Ok(more)
     }
 
     /// Absolute deadline of tick `n`: the origin plus n periods (integer nanoseconds: no drift).
     fn deadline_of(&self, n: u64) -> Duration {
-        self.origin + Duration::from_nanos((self.setup.period.as_nanos() as u64).saturating_mul(n))
+        self.ticks.origin
+            + Duration::from_nanos((self.setup.period.as_nanos() as u64).saturating_mul(n))
     }
 
     /// Queues the tick's record; reports losses; a failed logger starts the ramp-out (the motion
@@ -652,29 +659,60 @@ impl<C: Clock, D: Driver> Runner<C, D> {
     /// homed axis reports `HOMED` with its counter at `travel_min`; a timeout, a wrong home
     /// position or a switch on the way is a fault.
     fn home_tick(&mut self, deadline: Duration) -> Result<(), Abort> {
-        use crate::homing::{AxisHomingState, axis_state};
-        let homing = self.setup.homing;
         let started = match self.homing.started_at {
             Some(t) => t,
-            None => {
-                for (a, h) in homing.axes.iter() {
-                    if let Some(h) = h {
-                        self.links.home(a, h.rate_usteps_per_s)?;
-                    }
-                }
-                self.io.event(
-                    deadline,
-                    Level::Info,
-                    format!("{}: started", homing.describe(&self.setup.axes)),
-                );
-                self.io.notifier.status("homing");
-                self.homing.started_at = Some(deadline);
-                deadline
-            }
+            None => self.start_homing(deadline)?,
         };
         self.tel.no_motion();
         let elapsed_s = deadline.saturating_sub(started).as_secs_f64();
         let replies = self.links.poll()?;
+        self.take_homing_replies(&replies, deadline, elapsed_s)?;
+        // The daemon commands nothing while the controllers home: the planners rest where the
+        // axes are, so move-to-start starts from the homed positions at rest.
+        let positions = PerAxis::from_fn(|a| self.tel.record.axes[a.index()].feedback_usteps);
+        self.planners.restart_at_rest(&positions);
+        let axes = &self.setup.axes;
+        let targets = PerAxis::from_fn(|a| crate::motion::Target {
+            position: axes[a].from_usteps(positions[a]),
+            velocity: 0.0,
+        });
+        self.tel.axes(
+            &targets,
+            self.planners.last(),
+            |a, u| axes[a].from_usteps(u),
+            false,
+        );
+        self.homing_transition(deadline, elapsed_s)
+    }
+
+    /// Sends `HM` for every homed axis; returns the time homing started.
+    fn start_homing(&mut self, deadline: Duration) -> Result<Duration, Abort> {
+        let homing = self.setup.homing;
+        for (a, h) in homing.axes.iter() {
+            if let Some(h) = h {
+                self.links.home(a, h.rate_usteps_per_s)?;
+            }
+        }
+        self.io.event(
+            deadline,
+            Level::Info,
+            format!("{}: started", homing.describe(&self.setup.axes)),
+        );
+        self.io.notifier.status("homing");
+        self.homing.started_at = Some(deadline);
+        Ok(deadline)
+    }
+
+    /// The controllers' answers while homing: feedback, each axis's homing state (a wrong one is
+    /// a fault), an event when an axis is homed, missed replies.
+    fn take_homing_replies(
+        &mut self,
+        replies: &PerController<TickReply>,
+        deadline: Duration,
+        elapsed_s: f64,
+    ) -> Result<(), Abort> {
+        use crate::homing::{AxisHomingState, axis_state};
+        let homing = self.setup.homing;
         for (c, reply) in replies.iter() {
             match *reply {
                 TickReply::Feedback(fb) => {
@@ -710,21 +748,13 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                 TickReply::Pending => {}
             }
         }
-        // The daemon commands nothing while the controllers home: the planners rest where the
-        // axes are, so move-to-start starts from the homed positions at rest.
-        let positions = PerAxis::from_fn(|a| self.tel.record.axes[a.index()].feedback_usteps);
-        self.planners.restart_at_rest(&positions);
-        let axes = &self.setup.axes;
-        let targets = PerAxis::from_fn(|a| crate::motion::Target {
-            position: axes[a].from_usteps(positions[a]),
-            velocity: 0.0,
-        });
-        self.tel.axes(
-            &targets,
-            self.planners.last(),
-            |a, u| axes[a].from_usteps(u),
-            false,
-        );
+        Ok(())
+    }
+
+    /// Homing done (on to move-to-start), timed out (a fault naming each axis not homed), or
+    /// still going.
+    fn homing_transition(&mut self, deadline: Duration, elapsed_s: f64) -> Result<(), Abort> {
+        let homing = self.setup.homing;
         let all_homed = homing
             .axes
             .iter()
@@ -986,7 +1016,35 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                 ),
             );
         }
-        let ending = match result {
+        let ending = self.stop_for(result);
+        let level = if ending == Ending::Parked {
+            Level::Info
+        } else {
+            Level::Error
+        };
+        let summary = Summary {
+            sea_time_s: self.tel.sea_t_s,
+            ticks: self.tel.ticks,
+            missed_ticks: self.tel.missed,
+            jitter: self.tel.jitter.clone(),
+            compute: self.tel.compute.clone(),
+            axes: self.tel.axes,
+            log_dropped: self.io.log.dropped(),
+            live_dropped: None,
+            retransmits: self.links.retransmits(),
+            log_path: None,
+            rig,
+            ending,
+        };
+        // The summary's first line says how the run ended; a fault makes it an error event.
+        self.io.event(deadline, level, summary.to_text());
+        summary
+    }
+
+    /// Stops the axes as the way the loop ended asks (park done: stop and disable; a second
+    /// request: stop where they are; a fault: emergency stop) and says how the run ended.
+    fn stop_for(&mut self, result: Result<(), Abort>) -> Ending {
+        match result {
             Ok(()) => {
                 self.io.notifier.stopping("parked at neutral, stopping");
                 let report = self.links.stop_and_disable();
@@ -1041,29 +1099,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                     estop: self.links.estop(ESTOP_CONFIRM_WITHIN).describe(),
                 }
             }
-        };
-        let level = if ending == Ending::Parked {
-            Level::Info
-        } else {
-            Level::Error
-        };
-        let summary = Summary {
-            sea_time_s: self.tel.sea_t_s,
-            ticks: self.tel.ticks,
-            missed_ticks: self.tel.missed,
-            jitter: self.tel.jitter.clone(),
-            compute: self.tel.compute.clone(),
-            axes: self.tel.axes,
-            log_dropped: self.io.log.dropped(),
-            live_dropped: None,
-            retransmits: self.links.retransmits(),
-            log_path: None,
-            rig,
-            ending,
-        };
-        // The summary's first line says how the run ended; a fault makes it an error event.
-        self.io.event(deadline, level, summary.to_text());
-        summary
+        }
     }
 }
 
@@ -1339,6 +1375,49 @@ fn run_info(plan: &RunPlan, config: &Config, opts: &RunOptions) -> RunInfo {
 /// `--campaign C`).
 pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> {
     check_options(opts)?;
+    let (config, setup) = load_setup(opts)?;
+    let (plan, program) = load_program(opts, &config, &setup)?;
+    let clock: SharedClock = if opts.fast {
+        Arc::new(ManualClock::new())
+    } else {
+        Arc::new(SystemClock::start())
+    };
+    let (sim, paths) = start_simulation(opts, &setup, &clock)?;
+    let mut info = run_info(&plan, &config, opts);
+    if let Some(p) = &program {
+        // A campaign's log is named after the campaign; its profile records are the first
+        // segment's.
+        info.profile_name = p.name().to_owned();
+    }
+    let rig = start_rig(opts, &config, &setup, &clock, info.start_unix_ns)?;
+    let log_dir = log_dir(opts, &config);
+    // Logs a killed run left behind become complete, indexed files before this run starts.
+    let leftovers = crate::log::recover_leftovers(&log_dir);
+    let outputs = start_outputs(opts, &config, &setup, &plan, &log_dir, info, &flags)?;
+    let sender = outputs.logger.sender().clone();
+    log_start_events(&sender, &leftovers, &plan, program.as_ref(), &setup);
+    let hook = sim
+        .as_ref()
+        .and_then(|s| injection_hook(s, &opts.inject, &sender));
+    let start = Start {
+        setup,
+        plan,
+        program,
+        rig,
+        hook,
+        paths,
+        clock,
+    };
+    let summary = connect_and_run(opts, start, &sender, flags, &outputs, &config.realtime);
+    drop(sender);
+    Ok(Outcome {
+        summary: close(summary, outputs, sim),
+    })
+}
+
+/// The platform config validated into the run's setup, with the homing the command line asks
+/// for: none under `--no-home`, and a GRBL controller refused where an axis would home.
+fn load_setup(opts: &RunOptions) -> anyhow::Result<(Config, Setup)> {
     let config = match &opts.config {
         Some(p) => Config::load(p)?,
         None => Config::builtin(),
@@ -1363,36 +1442,43 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     } else {
         setup.homing.describe(&setup.axes)
     });
-    let (plan, program) = load_program(opts, &config, &setup)?;
-    let clock: SharedClock = if opts.fast {
-        Arc::new(ManualClock::new())
-    } else {
-        Arc::new(SystemClock::start())
-    };
-    let (sim, paths) = start_simulation(opts, &setup, &clock)?;
-    let log_dir = opts
-        .log_dir
+    Ok((config, setup))
+}
+
+/// Where the log goes: `--log-dir`, else the config's `[log] dir`, else systemd's
+/// `STATE_DIRECTORY`, else `logs`.
+fn log_dir(opts: &RunOptions, config: &Config) -> PathBuf {
+    opts.log_dir
         .clone()
         .or_else(|| config.log_dir.clone())
         .or_else(|| std::env::var_os("STATE_DIRECTORY").map(PathBuf::from))
-        .unwrap_or_else(|| PathBuf::from("logs"));
-    let mut info = run_info(&plan, &config, opts);
-    if let Some(p) = &program {
-        // A campaign's log is named after the campaign; its profile records are the first
-        // segment's.
-        info.profile_name = p.name().to_owned();
-    }
-    let start_unix_ns = info.start_unix_ns;
-    let rig = start_rig(opts, &config, &setup, &clock, start_unix_ns)?;
-    // Logs a killed run left behind become complete, indexed files before this run starts.
-    let leftovers = crate::log::recover_leftovers(&log_dir);
-    // The live view and the console see the log's records on the logger thread (their taps),
-    // never the tick's.
-    let scene = crate::scene::SceneGeometry::from_setup(&setup);
+        .unwrap_or_else(|| PathBuf::from("logs"))
+}
+
+/// What records and shows the run: the logger, and the console and live view it feeds (their
+/// taps see the records on the logger thread, never the tick's), with the console's start block.
+struct Outputs {
+    logger: Logger,
+    console: crate::console::Console,
+    live: Option<crate::live::Live>,
+    block: String,
+}
+
+/// Starts the live view (when asked for), the console and the logger that feeds them.
+fn start_outputs(
+    opts: &RunOptions,
+    config: &Config,
+    setup: &Setup,
+    plan: &RunPlan,
+    log_dir: &std::path::Path,
+    info: RunInfo,
+    flags: &Arc<StopFlags>,
+) -> anyhow::Result<Outputs> {
+    let scene = crate::scene::SceneGeometry::from_setup(setup);
     let live = match opts.live.or(config.live.addr) {
         Some(addr) => Some(
             crate::live::Live::start(addr, info.start_unix_ns, scene)
-                .map_err(|e| crate::console::live_error(e, opts.live.is_some(), &setup))?,
+                .map_err(|e| crate::console::live_error(e, opts.live.is_some(), setup))?,
         ),
         None => None,
     };
@@ -1412,7 +1498,7 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     // Under --fast there is no deadline to protect: the tick waits for the logger, so the log
     // is complete however slow the disk.
     let logger = Logger::start_with(
-        &log_dir,
+        log_dir,
         info,
         config.queue_ticks,
         opts.fast,
@@ -1420,13 +1506,31 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     )?;
     let block = crate::console::start_block(
         opts,
-        &config,
-        &plan,
+        config,
+        plan,
         logger.partial_path(),
         live.as_ref().map(crate::live::Live::addr),
     );
-    let sender = logger.sender().clone();
-    for (path, r) in &leftovers {
+    Ok(Outputs {
+        logger,
+        console,
+        live,
+        block,
+    })
+}
+
+/// The first events of the log: leftover logs recovered, the plan, the setup's notes.
+fn log_start_events(
+    sender: &LogSender,
+    leftovers: &[(
+        PathBuf,
+        Result<crate::log::Recovered, crate::log::RecoverError>,
+    )],
+    plan: &RunPlan,
+    program: Option<&Program>,
+    setup: &Setup,
+) {
+    for (path, r) in leftovers {
         match r {
             Ok(rec) => sender.event(0, Level::Info, format!("leftover log recovered: {rec}")),
             Err(e) => sender.event(
@@ -1436,10 +1540,39 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
             ),
         };
     }
-    log_plan_events(&sender, &plan, program.as_ref(), &setup);
-    let hook = sim
-        .as_ref()
-        .and_then(|s| injection_hook(s, &opts.inject, &sender));
+    log_plan_events(sender, plan, program, setup);
+}
+
+/// What a run starts from, once loaded and planned.
+struct Start {
+    setup: Setup,
+    plan: RunPlan,
+    program: Option<Program>,
+    rig: Option<Rig>,
+    hook: Option<TickHook>,
+    paths: PerController<String>,
+    clock: SharedClock,
+}
+
+/// Connects both controllers and runs to the end, or the summary of a run that never
+/// connected.
+fn connect_and_run(
+    opts: &RunOptions,
+    start: Start,
+    sender: &LogSender,
+    flags: Arc<StopFlags>,
+    outputs: &Outputs,
+    realtime: &crate::realtime::RealtimeConfig,
+) -> Summary {
+    let Start {
+        setup,
+        plan,
+        program,
+        rig,
+        hook,
+        paths,
+        clock,
+    } = start;
     let peers = if opts.simulate {
         Peers::Virtual { fast: opts.fast }
     } else {
@@ -1456,44 +1589,48 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
             opts.duration_s,
         )
     });
-    let mut summary = match connected {
-        Ok(mut runner) => {
-            sender.event(
-                0,
-                Level::Info,
-                format!(
-                    "drivers: controller A {}, controller B {}",
-                    runner.links().kinds()[ControllerId::A].name(),
-                    runner.links().kinds()[ControllerId::B].name()
-                ),
-            );
-            if let Some(h) = hook {
-                runner.set_hook(h);
-            }
-            if let Some(p) = program {
-                runner.set_program(p);
-            }
-            if let Some(r) = rig {
-                runner.set_rig(r);
-            }
-            console
-                .block(block + &crate::console::controllers_line(&paths, runner.links().kinds()));
-            // [realtime] on this thread, the one that runs the ticks (daemon::realtime).
-            crate::realtime::apply(&config.realtime).log(&sender);
-            runner.run()
-        }
+    let mut runner = match connected {
+        Ok(r) => r,
         Err(e) => {
             sender.event(0, Level::Error, e.to_string());
             let mut s = not_started(e);
             s.rig = rig.map(Rig::stop).unwrap_or_default();
-            s
+            return s;
         }
     };
-    drop(sender);
-    let finished = logger.finish();
-    // The logger is done, so are the taps: the live view and the console have all there is.
-    summary.live_dropped = live.map(crate::live::Live::finish);
-    console.finish();
+    let kinds = runner.links().kinds();
+    sender.event(
+        0,
+        Level::Info,
+        format!(
+            "drivers: controller A {}, controller B {}",
+            kinds[ControllerId::A].name(),
+            kinds[ControllerId::B].name()
+        ),
+    );
+    if let Some(h) = hook {
+        runner.set_hook(h);
+    }
+    if let Some(p) = program {
+        runner.set_program(p);
+    }
+    if let Some(r) = rig {
+        runner.set_rig(r);
+    }
+    outputs
+        .console
+        .block(outputs.block.clone() + &crate::console::controllers_line(&paths, kinds));
+    // [realtime] on this thread, the one that runs the ticks (daemon::realtime).
+    crate::realtime::apply(realtime).log(sender);
+    runner.run()
+}
+
+/// Closes the log (then its taps: the live view and the console have all there is) and the
+/// simulation; a log that cannot be completed makes the run a log fault.
+fn close(mut summary: Summary, outputs: Outputs, sim: Option<Simulation>) -> Summary {
+    let finished = outputs.logger.finish();
+    summary.live_dropped = outputs.live.map(crate::live::Live::finish);
+    outputs.console.finish();
     if let Some(s) = sim {
         s.stop();
     }
@@ -1508,7 +1645,7 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
             };
         }
     }
-    Ok(Outcome { summary })
+    summary
 }
 
 /// The summary of a run that never connected.
