@@ -390,31 +390,47 @@ impl Config {
             let name = a.name.clone();
             let (u, k) = (o.unit, o.to_si);
             let key = |f: String| format!("axes.{name}.{f}");
-            a.travel_min_m_or_rad = finite(
-                o.travel_min,
-                &key(format!("travel_min_{u}")),
-                a.travel_min_m_or_rad / k,
-            )? * k;
-            a.travel_max_m_or_rad = finite(
-                o.travel_max,
-                &key(format!("travel_max_{u}")),
-                a.travel_max_m_or_rad / k,
-            )? * k;
-            a.neutral_m_or_rad = finite(
-                o.neutral,
-                &key(format!("neutral_{u}")),
-                a.neutral_m_or_rad / k,
-            )? * k;
-            a.max_speed_m_or_rad_per_s = positive(
-                o.max_speed,
-                &key(format!("max_speed_{u}_s")),
-                a.max_speed_m_or_rad_per_s / k,
-            )? * k;
-            a.max_accel_m_or_rad_per_s2 = positive(
-                o.max_accel,
-                &key(format!("max_accel_{u}_s2")),
-                a.max_accel_m_or_rad_per_s2 / k,
-            )? * k;
+            // Each key in the config's units, converted to SI; the limits must be > 0.
+            let fields: [(&Option<Spanned<f64>>, &mut f64, String, bool); 5] = [
+                (
+                    o.travel_min,
+                    &mut a.travel_min_m_or_rad,
+                    format!("travel_min_{u}"),
+                    false,
+                ),
+                (
+                    o.travel_max,
+                    &mut a.travel_max_m_or_rad,
+                    format!("travel_max_{u}"),
+                    false,
+                ),
+                (
+                    o.neutral,
+                    &mut a.neutral_m_or_rad,
+                    format!("neutral_{u}"),
+                    false,
+                ),
+                (
+                    o.max_speed,
+                    &mut a.max_speed_m_or_rad_per_s,
+                    format!("max_speed_{u}_s"),
+                    true,
+                ),
+                (
+                    o.max_accel,
+                    &mut a.max_accel_m_or_rad_per_s2,
+                    format!("max_accel_{u}_s2"),
+                    true,
+                ),
+            ];
+            for (value, field, name, must_be_positive) in fields {
+                let (key, lab) = (key(name), *field / k);
+                *field = if must_be_positive {
+                    positive(value, &key, lab)?
+                } else {
+                    finite(value, &key, lab)?
+                } * k;
+            }
             a.transmission = match (a.transmission, o.lead) {
                 (Transmission::LeadScrew { lead_m_per_rev }, true) => Transmission::LeadScrew {
                     lead_m_per_rev: positive(
