@@ -146,16 +146,30 @@ impl Setup {
     }
 }
 
+/// Why a GRBL controller's settings cannot stream its axes.
+#[derive(Debug, thiserror::Error)]
+enum GrblSetupError {
+    /// A `[controllers.X.grbl]` value.
+    #[error(transparent)]
+    Config(#[from] stepper::grbl::GrblConfigError),
+    /// The `axes` letters.
+    #[error("axes: {0}")]
+    Axes(#[from] stepper::grbl::SettingsError),
+    /// The stream does not fit the line or the receive buffer.
+    #[error("baud / grbl: {0}")]
+    Bandwidth(#[from] stepper::grbl::GrblBandwidthError),
+}
+
 /// GRBL's streaming of `c`'s axes fits its line and receive buffer (segments every
 /// `segment_s`, status polled at `poll_hz`, margin 2).
 fn check_grbl(
     axes: &PerAxis<Axis>,
     c: ControllerId,
     port: &crate::config::ControllerPort,
-) -> Result<(), String> {
+) -> Result<(), GrblSetupError> {
     let g = &port.grbl;
     g.validate()?;
-    let letters = stepper::grbl::grbl_axes(g.axis_letters).map_err(|e| format!("axes: {e}"))?;
+    let letters = stepper::grbl::grbl_axes(g.axis_letters)?;
     let traffic = stepper::grbl::grbl_traffic(axes.of(c), letters);
     stepper::grbl::check_grbl_bandwidth(
         traffic,
@@ -164,9 +178,8 @@ fn check_grbl(
         g.poll_hz,
         g.lead_s,
         DEFAULT_MARGIN,
-    )
-    .map(|_| ())
-    .map_err(|e| format!("baud / grbl: {e}"))
+    )?;
+    Ok(())
 }
 
 /// Why a tick rate gives no usable period.

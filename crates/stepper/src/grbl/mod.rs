@@ -169,10 +169,56 @@ impl Default for GrblConfig {
     }
 }
 
+/// A GRBL driver setting out of its range (`[controllers.X.grbl]`); the text names the key.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GrblConfigError {
+    /// A time, rate or bound that must be finite and > 0.
+    #[error("GRBL {key} must be finite and > 0, got {value}")]
+    NotPositive {
+        /// The key.
+        key: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A gain that must be finite and >= 0.
+    #[error("GRBL {key} must be finite and >= 0, got {value}")]
+    Negative {
+        /// The key.
+        key: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// `max_feed_correction` outside 0 .. 0.9.
+    #[error("GRBL max_feed_correction must be in 0 .. 0.9, got {0}")]
+    FeedCorrection(f64),
+    /// The lead does not exceed one segment.
+    #[error("GRBL lead_s ({lead_s}) must exceed segment_s ({segment_s})")]
+    LeadWithinSegment {
+        /// Lead time, s.
+        lead_s: f64,
+        /// Segment length, s.
+        segment_s: f64,
+    },
+    /// A fault bound within the lead time.
+    #[error("GRBL max_lag_s ({max_lag_s}) and stall_s ({stall_s}) must exceed lead_s ({lead_s})")]
+    BoundWithinLead {
+        /// Lag bound, s.
+        max_lag_s: f64,
+        /// Stall bound, s.
+        stall_s: f64,
+        /// Lead time, s.
+        lead_s: f64,
+    },
+    /// The receive-buffer budget outside 40 .. 127 bytes.
+    #[error("GRBL rx_limit_bytes must be 40 .. 127, got {0}")]
+    RxLimit(usize),
+}
+
 impl GrblConfig {
     /// Checks the numbers (all finite and positive, `stall_s > lead_s`, `max_lag_s > lead_s`,
     /// `lead_s > segment_s`); the text names the offending key.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), GrblConfigError> {
         let pos = [
             ("lead_s", self.lead_s),
             ("segment_s", self.segment_s),
@@ -187,7 +233,7 @@ impl GrblConfig {
         ];
         for (k, v) in pos {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("GRBL {k} must be finite and > 0, got {v}"));
+                return Err(GrblConfigError::NotPositive { key: k, value: v });
             }
         }
         for (k, v) in [
@@ -195,32 +241,27 @@ impl GrblConfig {
             ("lag_integral_gain_per_s2", self.lag_integral_gain_per_s2),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("GRBL {k} must be finite and >= 0, got {v}"));
+                return Err(GrblConfigError::Negative { key: k, value: v });
             }
         }
         if !(0.0..0.9).contains(&self.max_feed_correction) {
-            return Err(format!(
-                "GRBL max_feed_correction must be in 0 .. 0.9, got {}",
-                self.max_feed_correction
-            ));
+            return Err(GrblConfigError::FeedCorrection(self.max_feed_correction));
         }
         if self.lead_s <= self.segment_s {
-            return Err(format!(
-                "GRBL lead_s ({}) must exceed segment_s ({})",
-                self.lead_s, self.segment_s
-            ));
+            return Err(GrblConfigError::LeadWithinSegment {
+                lead_s: self.lead_s,
+                segment_s: self.segment_s,
+            });
         }
         if self.max_lag_s <= self.lead_s || self.stall_s <= self.lead_s {
-            return Err(format!(
-                "GRBL max_lag_s ({}) and stall_s ({}) must exceed lead_s ({})",
-                self.max_lag_s, self.stall_s, self.lead_s
-            ));
+            return Err(GrblConfigError::BoundWithinLead {
+                max_lag_s: self.max_lag_s,
+                stall_s: self.stall_s,
+                lead_s: self.lead_s,
+            });
         }
         if !(40..=127).contains(&self.rx_limit_bytes) {
-            return Err(format!(
-                "GRBL rx_limit_bytes must be 40 .. 127, got {}",
-                self.rx_limit_bytes
-            ));
+            return Err(GrblConfigError::RxLimit(self.rx_limit_bytes));
         }
         Ok(())
     }
@@ -897,7 +938,9 @@ impl<T: Transport> GrblDriver<T> {
     // ---- settings (connect, grbl-setup) ---------------------------------------------------
 
     fn link_for(&self, axes: [&Axis; 2]) -> Result<(Linked, Vec<ExpectedSetting>), DriverError> {
-        self.config.validate().map_err(DriverError::Refused)?;
+        self.config
+            .validate()
+            .map_err(|e| DriverError::Refused(e.to_string()))?;
         let letters = grbl_axes(self.config.axis_letters).map_err(refused)?;
         let expected = expected_settings(
             axes,
