@@ -39,7 +39,7 @@ struct RunArgs {
     #[arg(long, requires = "campaign")]
     resume_at: Option<String>,
     /// With --simulate: run the simulated terminal on the ship-sensor feed and log its link
-    /// status (the [feed] and [terminal] addresses are replaced by loopback ports of its own).
+    /// status (the `[feed]` and `[terminal]` addresses are replaced by loopback ports of its own).
     #[arg(long)]
     sim_terminal: bool,
     /// Platform config (TOML, see configs/platform.toml); default: the built-in paper platform.
@@ -67,7 +67,7 @@ struct RunArgs {
     no_home: bool,
     /// Serve the run live to Foxglove over its WebSocket protocol on ADDR (IP:PORT, or a port
     /// on 127.0.0.1; 0 picks one): the log's topics and a 3D model of the platform. Default:
-    /// the config's [live], else off.
+    /// the config's `[live]`, else off.
     #[arg(long, value_name = "ADDR", value_parser = daemon::live::parse_addr)]
     live: Option<std::net::SocketAddr>,
     /// Say less on stderr: errors only, no start block or status line.

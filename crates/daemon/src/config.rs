@@ -302,27 +302,11 @@ impl Config {
         };
         let positive =
             |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, InputError> {
-                match v {
-                    None => Ok(default),
-                    Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Ok(*s.get_ref()),
-                    Some(s) => Err(err(
-                        s.span(),
-                        key,
-                        format!("{} is out of range: allowed > 0", s.get_ref()),
-                    )),
-                }
+                crate::input::positive_or(v.as_ref(), default).map_err(|(s, m)| err(s, key, m))
             };
         let finite =
             |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, InputError> {
-                match v {
-                    None => Ok(default),
-                    Some(s) if s.get_ref().is_finite() => Ok(*s.get_ref()),
-                    Some(s) => Err(err(
-                        s.span(),
-                        key,
-                        format!("{} is not a finite number", s.get_ref()),
-                    )),
-                }
+                crate::input::finite_or(v.as_ref(), default).map_err(|(s, m)| err(s, key, m))
             };
         let int_in = |v: &Option<Spanned<i64>>,
                       key: &str,

@@ -140,6 +140,33 @@ pub fn key_at(text: &str, at: usize) -> Option<String> {
     }
 }
 
+/// A number a file may give: its value (or `default` when the key is absent) if it is finite,
+/// else where it is and why it is refused. Profile and config both check numbers with it.
+pub fn finite_or(
+    v: Option<&toml::Spanned<f64>>,
+    default: f64,
+) -> Result<f64, (Range<usize>, String)> {
+    match v {
+        None => Ok(default),
+        Some(s) if s.get_ref().is_finite() => Ok(*s.get_ref()),
+        Some(s) => Err((s.span(), format!("{} is not a finite number", s.get_ref()))),
+    }
+}
+
+/// As [`finite_or`], for a number that must also be > 0.
+pub fn positive_or(
+    v: Option<&toml::Spanned<f64>>,
+    default: f64,
+) -> Result<f64, (Range<usize>, String)> {
+    match v {
+        Some(s) if !(s.get_ref().is_finite() && *s.get_ref() > 0.0) => Err((
+            s.span(),
+            format!("{} is out of range: allowed > 0", s.get_ref()),
+        )),
+        _ => finite_or(v, default),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -270,15 +270,8 @@ impl Builder<'_> {
         v: &Option<Spanned<f64>>,
         default: f64,
     ) -> Result<f64, InputError> {
-        match self.take(key, v) {
-            None => Ok(default),
-            Some(x) if x.is_finite() => Ok(x),
-            Some(x) => Err(self.err(
-                self.spans.get(key).cloned(),
-                key,
-                format!("{x} is not a finite number"),
-            )),
-        }
+        self.take(key, v);
+        crate::input::finite_or(v.as_ref(), default).map_err(|(s, m)| self.err(Some(s), key, m))
     }
 
     fn build(&mut self, raw: RawProfile) -> Result<Profile, InputError> {
