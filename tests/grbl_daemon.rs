@@ -208,11 +208,16 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
             rates_text(&after)
         );
         // A fault of either controller: on a machine that starves the firmware, the native
-        // B (its own paced process) misses its replies too.
+        // B (its own paced process) misses its replies too. One symptom is taken even with the
+        // clock at real time before and after: the stepper frozen in Jog while the firmware
+        // still answers (docs/controllers.md, "The simulator's clock": grbl-sim's cli()/sei()
+        // only set a flag its other thread reads; suspected, not proven, to freeze the stepper).
+        // It is retried and said, never passed silently.
+        let frozen_in_jog = t.contains("GRBL stopped following") && t.contains("(state Jog");
         assert!(
             o.status.code() == Some(3)
                 && t.contains("fault: controller ")
-                && !(all_real_time(&before) && all_real_time(&after)),
+                && (frozen_in_jog || !(all_real_time(&before) && all_real_time(&after))),
             "attempt {attempt} ({rates}): {t}"
         );
         if attempt == 3 {
@@ -365,6 +370,8 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
         .arg(storm())
         .arg("--config")
         .arg(&cfg)
+        // grbl-sim has no switches: the boards are not homed by this daemon.
+        .arg("--no-home")
         .arg("--log-dir")
         .arg(&dir)
         .env("NOTIFY_SOCKET", &sock_path)
