@@ -350,7 +350,16 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
     let mut b = Board::start(&exe, "grbl_daemon_two_b_fw");
     let cfg = config(&dir, &a.path, &b.path, true, 4.0);
     for which in ["a", "b"] {
-        let o = grbl_setup(&cfg, which);
+        // A board's simulator sets its side of the pty up as it starts; an open racing it sees
+        // "Settings did not apply correctly" (seen in CI): such an open is tried again.
+        let mut o = grbl_setup(&cfg, which);
+        for _ in 0..3 {
+            if o.status.success() || !text(&o).contains("Settings did not apply correctly") {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(500));
+            o = grbl_setup(&cfg, which);
+        }
         assert!(o.status.success(), "grbl-setup {which}: {}", text(&o));
     }
     // The daemon's connect resets both boards, which clears the `%` of the clock probe.
