@@ -172,14 +172,7 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
         .topic(daemon::logformat::Topic::PlatformTarget)
         .collect();
     let ticks: Vec<&LogMessage> = log.topic(daemon::logformat::Topic::Tick).collect();
-    let fbs: Vec<&LogMessage> = log
-        .topic(daemon::logformat::Topic::PlatformFeedback)
-        .collect();
-    let n = cmds
-        .len()
-        .min(targets.len())
-        .min(ticks.len())
-        .min(fbs.len());
+    let n = cmds.len().min(targets.len()).min(ticks.len());
     let mut out: [AxisAudit; 4] = Default::default();
     for a in AxisId::ALL {
         let lim = stepper::planner::TickLimits::new(&setup.axes[a], setup.period).expect("limits");
@@ -200,11 +193,12 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
             };
             let d = pos - p0;
             let d_prev = if skipped > 0 { Some(0) } else { d0 };
-            // The tick homing ends on, the controller sets the counter to the switch position:
-            // a jump of the counter, not motion.
-            let homing_flag =
-                |m: &LogMessage| m.json[a.name()]["status"].as_u64().unwrap_or(0) & 0x80 != 0;
-            if phase == "homing" && homing_flag(fbs[k - 1]) && !homing_flag(fbs[k]) {
+            // While homing the controller moves on its own at the homing speed (checked against
+            // the axis's limit at setup) and the log samples it at the exchanges' wall times,
+            // which a loaded machine spreads (seen: 304 microsteps between two samples at
+            // 256 a tick); and the tick homing ends on, the counter jumps to the switch. So
+            // homing is not judged here; the daemon commands nothing then.
+            if phase == "homing" {
                 prev = Some((pos, Some(0)));
                 continue;
             }
@@ -217,11 +211,6 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
             );
             if speed > audit.speed_ratio {
                 (audit.speed_ratio, audit.speed_at) = (speed, at.clone());
-            }
-            if phase == "homing" {
-                // The controller's own motion; it rests at the switch when homing ends.
-                prev = Some((pos, Some(0)));
-                continue;
             }
             let Some(d_prev) = d_prev else {
                 prev = Some((pos, Some(d)));

@@ -24,7 +24,7 @@
 //! machine at this moment, the noise floor against which a daemon/bare ratio is read.
 
 use crate::config::Config;
-use crate::log::{Logger, RunInfo};
+use crate::log::Logger;
 use crate::outcome::Ending;
 use crate::profile::Profile;
 use crate::realtime::RealtimeReport;
@@ -384,18 +384,7 @@ fn connect(
     run_s: f64,
 ) -> anyhow::Result<Connected> {
     let sim = Simulation::start(&setup.axes, Simulation::paced(setup), None)?;
-    let info = RunInfo {
-        profile_name: plan.profile.name.clone(),
-        profile_text: plan.profile.text.clone(),
-        config_text: config.text.clone(),
-        seed: plan.profile.model.seed,
-        plan_json: plan.to_json().to_string(),
-        start_unix_ns: std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos() as u64),
-        tick_hz: setup.tick_hz,
-        mode: "simulate",
-    };
+    let info = crate::runner::run_info(plan, config, "simulate");
     let logger = Logger::start(log_dir, info, config.queue_ticks, false)?;
     // The virtual controllers speak the native protocol: no driver takes this clock.
     let driver_clock: stepper::clock::SharedClock = Arc::new(stepper::clock::SystemClock::start());

@@ -1351,8 +1351,9 @@ fn log_plan_events(sender: &LogSender, plan: &RunPlan, program: Option<&Program>
     }
 }
 
-/// The log's identity records.
-fn run_info(plan: &RunPlan, config: &Config, opts: &RunOptions) -> RunInfo {
+/// The log's identity records of a run of `plan` on `config` started now, in `mode`
+/// (`simulate-fast`, `simulate` or `hardware`).
+pub(crate) fn run_info(plan: &RunPlan, config: &Config, mode: &'static str) -> RunInfo {
     RunInfo {
         profile_name: plan.profile.name.clone(),
         profile_text: plan.profile.text.clone(),
@@ -1363,11 +1364,7 @@ fn run_info(plan: &RunPlan, config: &Config, opts: &RunOptions) -> RunInfo {
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_nanos() as u64),
         tick_hz: config.tick_hz,
-        mode: match (opts.simulate, opts.fast) {
-            (true, true) => "simulate-fast",
-            (true, false) => "simulate",
-            _ => "hardware",
-        },
+        mode,
     }
 }
 
@@ -1383,7 +1380,12 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
         Arc::new(SystemClock::start())
     };
     let (sim, paths) = start_simulation(opts, &setup, &clock)?;
-    let mut info = run_info(&plan, &config, opts);
+    let mode = match (opts.simulate, opts.fast) {
+        (true, true) => "simulate-fast",
+        (true, false) => "simulate",
+        _ => "hardware",
+    };
+    let mut info = run_info(&plan, &config, mode);
     if let Some(p) = &program {
         // A campaign's log is named after the campaign; its profile records are the first
         // segment's.
