@@ -36,6 +36,29 @@ pub struct MotionSample {
     pub targets: PerAxis<Target>,
 }
 
+impl MotionSample {
+    /// The sample of the sea state `state` and its kinematics tick `k` (the axis targets'
+    /// positions and velocities; accelerations are the planners' business).
+    pub fn of(state: &wave::SeaState, k: &kinematics::Tick) -> MotionSample {
+        let t = |x: wave::Kinematic| Target {
+            position: x.position,
+            velocity: x.velocity,
+        };
+        MotionSample {
+            t_s: state.t_s,
+            ship: state.ship,
+            terminal_position: k.terminal.position,
+            terminal_velocity: k.terminal.velocity,
+            targets: PerAxis([
+                t(k.targets.level),
+                t(k.targets.lift),
+                t(k.targets.swing),
+                t(k.targets.rotary),
+            ]),
+        }
+    }
+}
+
 /// The sea model and the kinematics on the tick grid.
 #[derive(Debug, Clone)]
 pub struct Motion {
@@ -75,22 +98,7 @@ impl Motion {
         }
         let state = self.eval.step();
         let k = plan.tick(&state.ship)?;
-        let t = |x: wave::Kinematic| Target {
-            position: x.position,
-            velocity: x.velocity,
-        };
-        Ok(MotionSample {
-            t_s: state.t_s,
-            ship: state.ship,
-            terminal_position: k.terminal.position,
-            terminal_velocity: k.terminal.velocity,
-            targets: PerAxis([
-                t(k.targets.level),
-                t(k.targets.lift),
-                t(k.targets.swing),
-                t(k.targets.rotary),
-            ]),
-        })
+        Ok(MotionSample::of(&state, &k))
     }
 }
 

@@ -19,10 +19,9 @@
 //! `transition_s`, or the config's `ramp_s` for a single profile). A reload that arrives during
 //! a cross-fade waits for its end, so no fade is cut short.
 
-use crate::axes::PerAxis;
 use crate::campaign::{Campaign, SegmentSource, blend, crossfade};
 use crate::lifecycle::Ramp;
-use crate::motion::{MotionSample, Target};
+use crate::motion::MotionSample;
 use crate::run_plan::RunPlan;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -126,22 +125,7 @@ impl Track {
         let state = self.eval.step();
         self.next = k + 1;
         let kin = self.plan.kinematics.tick(&state.ship)?;
-        let t = |x: wave::Kinematic| Target {
-            position: x.position,
-            velocity: x.velocity,
-        };
-        Ok(MotionSample {
-            t_s: state.t_s,
-            ship: state.ship,
-            terminal_position: kin.terminal.position,
-            terminal_velocity: kin.terminal.velocity,
-            targets: PerAxis([
-                t(kin.targets.level),
-                t(kin.targets.lift),
-                t(kin.targets.swing),
-                t(kin.targets.rotary),
-            ]),
-        })
+        Ok(MotionSample::of(&state, &kin))
     }
 }
 
