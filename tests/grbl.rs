@@ -89,6 +89,7 @@ impl Sim {
                 .stderr(Stdio::null())
                 .spawn()
                 .expect("start grbl_sim.exe");
+            yield_firmware_thread(child.id());
             (master, child)
         };
         let spare = master.try_clone_native().expect("clone master");
@@ -97,6 +98,43 @@ impl Sim {
             SerialTransport::from_port(Box::new(master)),
             spare,
         )
+    }
+}
+
+/// Lowers the priority of the simulator's firmware thread (every thread but its main one) to
+/// nice 5, ten below the simulated hardware's -5, once it has started (within 2 s).
+///
+/// grbl-sim runs the AVR's hardware (the clock, the timers, the stepper interrupt, the UART) in
+/// its main thread and the firmware's main loop in a second thread, which polls its serial
+/// buffer at up to a third of a core when it has nothing to do. On the AVR that loop gets only
+/// what the interrupts leave; here, at equal priority, two simulators' four spinning threads
+/// share the 2 cores and both clocks fall to about 0.8x real time even with nothing else
+/// running (seen on 2026-12-15, load average 0.5: 0.78x and 0.79x over 8 s; 1.00x and 1.00x
+/// with the firmware threads ten nice levels down). This changes scheduling only, no code of
+/// the firmware or the simulator. Without the right, the threads are left as they are.
+pub fn yield_firmware_thread(pid: u32) {
+    let tasks = format!("/proc/{pid}/task");
+    let until = Instant::now() + Duration::from_secs(2);
+    let others = loop {
+        let others: Vec<String> = std::fs::read_dir(&tasks)
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|t| *t != pid.to_string())
+                    .collect()
+            })
+            .unwrap_or_default();
+        if !others.is_empty() || Instant::now() > until {
+            break others;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    for tid in others {
+        let _ = Command::new("renice")
+            .args(["-n", "5", "-p", &tid])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status();
     }
 }
 
@@ -416,7 +454,7 @@ fn grbl_streams_a_two_axis_sine_in_real_time() {
         eprintln!(
             "GRBL stream {duration_s} s (last error {:?}) (lead {} s, segment {} s, poll {} Hz): {} reports parsed, \
              {} unparsed, {} segments sent, {} skipped (buffer full), {} idle, at most {} bytes in \
-             flight, {} ok, {} error; following error RMS level {:.3} mm, lift {:.3} mm; lag mean \
+             flight, {} ok, {} error, {} dry restarts; following error RMS level {:.3} mm, lift {:.3} mm; lag mean \
              {:.3} s, max {:.3} s, last {:?} s; feed scale now {:.3}",
             d.last_error(),
             config.lead_s,
@@ -430,6 +468,7 @@ fn grbl_streams_a_two_axis_sine_in_real_time() {
             c.max_in_flight_bytes,
             c.oks,
             c.errors,
+            c.dry_restarts,
             rms[0] * res[0],
             rms[1] * res[1],
             c.mean_lag_s().unwrap_or(f64::NAN),

@@ -4,7 +4,7 @@
 //! alarm end the run as controller faults (exit 3). Controller B is a native virtual controller
 //! served by `platformd sim-controller` in its own process, or a second GRBL board.
 
-use super::{all_real_time, rates_text, sim_clock_rates, sim_exe, sim_lock};
+use super::{all_real_time, rates_text, sim_clock_rates, sim_exe, sim_lock, yield_firmware_thread};
 use crate::util::{files_ending, pty_lock, read_log, temp_dir};
 use daemon::logformat::Topic;
 use serialport::{SerialPort, TTYPort};
@@ -48,6 +48,7 @@ impl Board {
             .stderr(Stdio::null())
             .spawn()
             .expect("start grbl_sim.exe");
+        yield_firmware_thread(child.id());
         Board { child, path, slave }
     }
 
@@ -345,9 +346,25 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(60.0);
+    for attempt in 1..=3 {
+        match two_board_attempt(&exe, run_s) {
+            Ok(()) => return,
+            Err(why) => eprintln!("attempt {attempt}: {why}; trying again on fresh boards"),
+        }
+    }
+    eprintln!(
+        "SEEN: three two-board runs ended in a clean fault (exit 3) of a kind the simulator \
+         causes (above); the run was not judged"
+    );
+}
+
+/// One two-board run on fresh boards, judged in full when it parked; `Err` (said, tried again)
+/// where it faulted cleanly because the machine did not give both firmwares real time, or
+/// because a firmware's stepper froze in `Jog` (docs/controllers.md, "The simulator's clock").
+fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
     let dir = temp_dir("grbl_daemon_two");
-    let mut a = Board::start(&exe, "grbl_daemon_two_a_fw");
-    let mut b = Board::start(&exe, "grbl_daemon_two_b_fw");
+    let mut a = Board::start(exe, "grbl_daemon_two_a_fw");
+    let mut b = Board::start(exe, "grbl_daemon_two_b_fw");
     let cfg = config(&dir, &a.path, &b.path, true, 4.0);
     for which in ["a", "b"] {
         // A board's simulator sets its side of the pty up as it starts; an open racing it sees
@@ -474,15 +491,22 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
     eprintln!("{section}");
     if o.status.code() != Some(0) {
         let starved = !(all_real_time(&clock_before) && all_real_time(&clock_after));
+        let frozen_in_jog = t.contains("GRBL stopped following") && t.contains("(state Jog");
         assert!(
-            starved && o.status.code() == Some(3) && t.contains("fault: controller "),
+            (starved || frozen_in_jog)
+                && o.status.code() == Some(3)
+                && t.contains("fault: controller ")
+                && t.contains("A confirmed, B confirmed"),
             "the two-board run failed although both firmwares kept real time ({rates}):\n{t}"
         );
-        eprintln!(
-            "SEEN: the machine did not give both simulated firmwares real time ({rates}); the \
-             daemon faulted cleanly (exit 3); the run was not judged"
-        );
-        return;
+        return Err(format!(
+            "SEEN: {} ({rates}); the daemon faulted cleanly (exit 3, both stops confirmed)",
+            if frozen_in_jog {
+                "a firmware's stepper froze in Jog"
+            } else {
+                "the machine did not give both simulated firmwares real time"
+            }
+        ));
     }
     assert!(signalled && t.contains("parked at neutral"), "{t}");
     for (c, msgs) in ["a", "b"].iter().zip(&status) {
@@ -499,7 +523,12 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
             unparsed.saturating_mul(100) <= reports,
             "controller {c}: {unparsed} of {reports} reports unparsed: {last}"
         );
+        // error:8 answers of a dry restart (GRBL ran its queue as a cycle) are held, not
+        // counted here; the log says how many there were.
         assert_eq!(last["errors"], 0, "controller {c}: no error: reply: {last}");
+        if last["dry_restarts"].as_u64().unwrap_or(0) > 0 {
+            eprintln!("SEEN: controller {c}: dry restarts held: {last}");
+        }
         // The logged reports are the parsed ones (a gap only where two arrived in one tick).
         let n = last["report"].as_u64().unwrap_or(0);
         assert!(
@@ -546,4 +575,5 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
         );
         assert!((-15.0..=15.0).contains(&swing_deg), "{}", m.json);
     }
+    Ok(())
 }

@@ -3,7 +3,7 @@
 //! the virtual controllers in real time: it reads the advertised channels, subscribes to several,
 //! decodes their binary message frames with the log's own decoder, and stops the run.
 
-use crate::util::{platformd_bin, pty_lock, temp_dir, workspace_root};
+use crate::util::{files_ending, platformd_bin, pty_lock, read_log, temp_dir, workspace_root};
 use daemon::logformat::{Message, Topic};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -253,6 +253,27 @@ fn a_foxglove_client_subscribes_and_decodes_live_messages() {
     assert!(
         stdout.contains("live view: ") && stdout.contains("records dropped"),
         "{stdout}"
+    );
+    // The log's last event says the same, counted once the live view had every record.
+    let logs = files_ending(&dir.join("logs"), ".mcap");
+    let log = read_log(logs.last().expect("a log"), false);
+    let last = log
+        .topic(Topic::Events)
+        .last()
+        .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
+        .expect("events");
+    assert!(
+        last.starts_with("live view: ") && last.contains(" records dropped by its queue"),
+        "{last}"
+    );
+    let in_log: u64 = last["live view: ".len()..]
+        .split(' ')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .expect("a count");
+    assert!(
+        stdout.contains(&format!("live view: {in_log} records dropped")),
+        "log says {last}; summary says {stdout}"
     );
 }
 

@@ -113,6 +113,7 @@ enum Item {
 pub struct LiveTap {
     tx: SyncSender<Item>,
     dropped: Arc<AtomicU64>,
+    offered: u64,
 }
 
 impl LogTap for LiveTap {
@@ -129,9 +130,27 @@ impl LogTap for LiveTap {
                 message: message.to_owned(),
             },
         };
+        self.offered += 1;
         if let Err(TrySendError::Full(_)) = self.tx.try_send(item) {
             self.dropped.fetch_add(1, Ordering::Relaxed);
         }
+    }
+
+    fn closing_note(&self) -> Option<(Level, String)> {
+        let dropped = self.dropped.load(Ordering::Relaxed);
+        let level = if dropped > 0 {
+            Level::Warning
+        } else {
+            Level::Info
+        };
+        Some((
+            level,
+            format!(
+                "live view: {dropped} of {} records dropped by its queue ({LIVE_QUEUE} records; \
+                 the Foxglove SDK does not report what it drops for a slow client)",
+                self.offered
+            ),
+        ))
     }
 }
 
@@ -196,7 +215,11 @@ impl Live {
                 dropped: dropped.clone(),
                 addr: bound,
             },
-            LiveTap { tx, dropped },
+            LiveTap {
+                tx,
+                dropped,
+                offered: 0,
+            },
         ))
     }
 
@@ -337,6 +360,7 @@ mod tests {
         let mut tap = LiveTap {
             tx,
             dropped: dropped.clone(),
+            offered: 0,
         };
         let r = TickRecord::default();
         for _ in 0..10 {
@@ -344,5 +368,12 @@ mod tests {
         }
         assert_eq!(dropped.load(Ordering::Relaxed), 6);
         assert_eq!(rx.try_iter().count(), 4);
+        // What the log's closing event says.
+        let (level, note) = tap.closing_note().expect("a note");
+        assert_eq!(level, Level::Warning);
+        assert!(
+            note.starts_with("live view: 6 of 10 records dropped"),
+            "{note}"
+        );
     }
 }

@@ -198,6 +198,12 @@ pub enum Tapped<'a> {
 pub trait LogTap: Send {
     /// One record.
     fn take(&mut self, item: Tapped<'_>);
+
+    /// What the tap has to say once it has seen every record (the live view: what it
+    /// dropped), logged as the log's last event; None says nothing.
+    fn closing_note(&self) -> Option<(Level, String)> {
+        None
+    }
 }
 
 /// What a log carries besides the run's identity: the 3D model's geometry and the taps.
@@ -922,6 +928,7 @@ impl Writer {
     /// Writes until every sender is gone; returns the messages written and the file, still
     /// locked, so nothing can take it for a leftover before it has its final name.
     fn run(mut self, rx: Receiver<Queued>) -> Result<(u64, File), LogError> {
+        let mut last_deadline_ns = 0;
         while let Ok(msg) = rx.recv() {
             for tap in &mut self.extras.taps {
                 // Taps see the ticks and the events; the terminal's link records and campaign
@@ -967,6 +974,7 @@ impl Writer {
                     deadline_ns
                 }
             };
+            last_deadline_ns = last_deadline_ns.max(deadline_ns);
             if self.last_flush_wall.elapsed() >= CHUNK_WALL_INTERVAL
                 || deadline_ns.saturating_sub(self.last_flush_log_ns) >= CHUNK_LOG_INTERVAL_NS
             {
@@ -974,6 +982,18 @@ impl Writer {
                 self.last_flush_wall = Instant::now();
                 self.last_flush_log_ns = deadline_ns;
             }
+        }
+        // Every sender is gone, so the taps have seen all there is: their notes (the live
+        // view's drops, which the run's summary event, written before, cannot know) close the log.
+        let notes: Vec<(Level, String)> = self
+            .extras
+            .taps
+            .iter()
+            .filter_map(|t| t.closing_note())
+            .collect();
+        for (level, message) in notes {
+            let ns = self.start_unix_ns + last_deadline_ns;
+            self.put(Topic::Events, ns, &EventMsg::new(ns, level, &message))?;
         }
         self.mcap.finish().map_err(|e| self.err(e))?;
         let Writer {

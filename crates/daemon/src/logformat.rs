@@ -540,11 +540,25 @@ fn controller_status_schema() -> Value {
                     None,
                 ),
             ),
-            ("errors", uint("error:N answers on this link so far", None)),
+            (
+                "errors",
+                uint(
+                    "error:N answers on this link so far, but for the error:8 of dry restarts",
+                    None,
+                ),
+            ),
             (
                 "segments_skipped",
                 uint(
                     "segments left out so far because the receive buffer was full",
+                    None,
+                ),
+            ),
+            (
+                "dry_restarts",
+                uint(
+                    "times so far GRBL ran its queued jog as a cycle after its planner ran dry \
+                     (error:8 to the next segment) and the stream was held until it was idle",
                     None,
                 ),
             ),
@@ -890,6 +904,7 @@ impl TickRecord {
             reports_unparsed: r.reports_unparsed,
             errors: r.errors,
             segments_skipped: r.segments_skipped,
+            dry_restarts: r.dry_restarts,
             axes: [0, 1].map(|i| ControllerAxisMsg {
                 axis: axes[i].name().into(),
                 unit: r.units[i].into(),
@@ -1476,6 +1491,10 @@ pub struct ControllerStatusMsg {
     pub errors: u64,
     /// Segments left out so far.
     pub segments_skipped: u64,
+    /// Dry restarts so far (`error:8` answers held, not faulted); absent in logs written
+    /// before the field existed.
+    #[serde(default)]
+    pub dry_restarts: u64,
     /// The two axes in slot order.
     pub axes: [ControllerAxisMsg; 2],
 }
@@ -1985,6 +2004,7 @@ mod tests {
             reports_unparsed: 1,
             errors: 0,
             segments_skipped: 3,
+            dry_restarts: 0,
         });
         r
     }

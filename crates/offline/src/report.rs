@@ -481,6 +481,8 @@ pub struct ControllerResult {
     pub errors: u64,
     /// Segments left out (receive buffer full).
     pub segments_skipped: u64,
+    /// Dry restarts (GRBL ran its queued jog as a cycle; `error:8` answers held).
+    pub dry_restarts: u64,
     /// Reports with a lag estimate.
     pub lag_n: usize,
     /// Median of the smoothed lag estimate, s.
@@ -525,6 +527,7 @@ pub fn controller_result(
         unparsed: last.reports_unparsed,
         errors: last.errors,
         segments_skipped: last.segments_skipped,
+        dry_restarts: last.dry_restarts,
         lag_n: lags.len(),
         lag_median_s: quantile(&lags, 0.5),
         lag_max_s: lags.last().copied().unwrap_or(f64::NAN),
@@ -958,18 +961,19 @@ pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
         );
         let _ = writeln!(
             md,
-            "| controller | driver | reports logged | reports parsed | unparsed | error: replies | segments skipped | lag median (s) | lag max (s) |\n|---|---|---|---|---|---|---|---|---|"
+            "| controller | driver | reports logged | reports parsed | unparsed | error: replies | dry restarts | segments skipped | lag median (s) | lag max (s) |\n|---|---|---|---|---|---|---|---|---|---|"
         );
         for r in &controllers {
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} |",
                 r.controller.name(),
                 r.driver,
                 r.logged,
                 r.parsed,
                 r.unparsed,
                 r.errors,
+                r.dry_restarts,
                 r.segments_skipped,
                 r.lag_median_s,
                 r.lag_max_s
@@ -1184,6 +1188,7 @@ mod tests {
             reports_unparsed: 0,
             errors: 0,
             segments_skipped: report / 2,
+            dry_restarts: 0,
             axes: [
                 axis("swing", "deg", fe.map(|f| f[0])),
                 axis("rotary", "deg", fe.map(|f| f[1])),

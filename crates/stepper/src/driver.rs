@@ -108,10 +108,13 @@ pub struct ControllerReport {
     pub feed_scale: f64,
     /// Reports that did not parse on this link so far.
     pub reports_unparsed: u64,
-    /// `error:N` answers on this link so far.
+    /// `error:N` answers on this link so far, but for those held in dry restarts.
     pub errors: u64,
     /// Segments left out so far because the receive buffer was full.
     pub segments_skipped: u64,
+    /// Dry restarts so far: GRBL ran its queued jog as a cycle (`error:8`) and the stream
+    /// was held until it was idle again.
+    pub dry_restarts: u64,
 }
 
 /// Why a driver call failed. Every variant ends a run as a controller fault (exit 3).

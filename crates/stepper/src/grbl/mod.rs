@@ -54,7 +54,9 @@
 //! ([`DriverError::Controller`], named with its meaning from [`codes`]), no status report
 //! within [`GrblConfig::dead_after_s`], a lag beyond [`GrblConfig::max_lag_s`], a position
 //! frozen for [`GrblConfig::stall_s`] while the targets move ([`DriverError::Dead`]), a banner
-//! in mid-run (the board reset itself).
+//! in mid-run (the board reset itself). Not a fault: `error:8` to a jog segment, where GRBL's
+//! planner ran dry as the segment arrived and it runs its queue as a cycle; the stream is held
+//! until GRBL is idle again (a dry restart, bounded by [`GrblConfig::stop_timeout_s`]).
 
 pub mod codes;
 pub mod settings;
@@ -314,7 +316,7 @@ pub struct GrblCounters {
     pub reports_unparsed: u64,
     /// `ok` answers.
     pub oks: u64,
-    /// `error:N` answers.
+    /// `error:N` answers, but for the `error:8` of dry restarts (`segments_refused`).
     pub errors: u64,
     /// Most bytes awaiting `ok`.
     pub max_in_flight_bytes: usize,
@@ -328,6 +330,13 @@ pub struct GrblCounters {
     pub lag_sum_s: f64,
     /// Reports with a lag estimate.
     pub lag_n: u64,
+    /// Times GRBL took its queued jog as a cycle after its planner ran dry (`error:8`, see
+    /// [`GrblDriver`]'s dry restart) and the stream was held until it was idle again.
+    pub dry_restarts: u64,
+    /// Jog segments GRBL refused with `error:8` during dry restarts.
+    pub segments_refused: u64,
+    /// Segment periods held back (nothing sent) during dry restarts.
+    pub segments_held: u64,
 }
 
 impl GrblCounters {
@@ -365,6 +374,14 @@ struct Linked {
 }
 
 /// What a stop or a disable waits for ([`GrblDriver::settle`]).
+/// A dry restart under way: GRBL answered a jog segment with `error:8`.
+#[derive(Debug, Clone, Copy)]
+struct DryRestart {
+    since_s: f64,
+    /// Status reports parsed when the `error:8` arrived: only a later one tells the state after.
+    reports_at: u64,
+}
+
 struct SettleWait {
     /// What GRBL must do, for the timeout's text (`come to rest`).
     goal: &'static str,
@@ -408,6 +425,7 @@ pub struct GrblDriver<T: Transport> {
     lag_integral_s2: f64,
     feed_scale: f64,
     last_moved: Option<(f64, [f64; 2])>,
+    dry_restart: Option<DryRestart>,
     counters: GrblCounters,
     fault: Option<String>,
     /// The latest report for the log, until taken.
@@ -466,6 +484,7 @@ impl<T: Transport> GrblDriver<T> {
             lag_integral_s2: 0.0,
             feed_scale: 1.0,
             last_moved: None,
+            dry_restart: None,
             counters: GrblCounters::default(),
             fault: None,
             report: None,
@@ -598,10 +617,14 @@ impl<T: Transport> GrblDriver<T> {
             Some(Event::Ok)
         } else if let Some(code) = line.strip_prefix("error:") {
             self.counter.answered();
-            self.counters.errors += 1;
             let code = code.trim().parse().unwrap_or(0);
-            tracing::warn!("{}", codes::describe_error(code));
             self.last_error = Some(code);
+            if self.streaming && code == codes::IDLE_ERROR {
+                self.on_dry_restart();
+            } else {
+                self.counters.errors += 1;
+                tracing::warn!("{}", codes::describe_error(code));
+            }
             Some(Event::Error(code))
         } else if let Some(code) = line.strip_prefix("ALARM:") {
             Some(Event::Alarm(code.trim().parse().unwrap_or(0)))
@@ -631,6 +654,58 @@ impl<T: Transport> GrblDriver<T> {
             }
             self.events.push_back(e);
         }
+    }
+
+    /// `error:8` to a jog segment while streaming. GRBL 1.1 appends a `$J=` that arrives in
+    /// Jog state without starting the stepper; if the stepper ran out of blocks while that
+    /// line was being parsed, the cycle-stop that follows puts GRBL in Idle with the block
+    /// queued, its auto cycle start runs the queue as a cycle (`Run`), and every `$J=` until it
+    /// is idle again is refused with `error:8` (protocol.c, jog.c). What GRBL then executes is
+    /// the jog segments it had already accepted, so the stream is held, not faulted, until a
+    /// later report shows Idle or Jog with every line answered; past
+    /// [`GrblConfig::stop_timeout_s`] it is a fault (`check_dry_restart`).
+    fn on_dry_restart(&mut self) {
+        self.counters.segments_refused += 1;
+        if self.dry_restart.is_none() {
+            self.counters.dry_restarts += 1;
+            tracing::warn!(
+                "GRBL's planner ran dry as a jog segment arrived: it runs its queued jog as a \
+                 cycle and refused the segment (error:8); holding the stream until it is idle"
+            );
+            self.dry_restart = Some(DryRestart {
+                since_s: self.now_s(),
+                reports_at: self.counters.reports_parsed,
+            });
+        }
+    }
+
+    /// Ends a dry restart once GRBL is back in Idle or Jog with every line answered (the next
+    /// segment then covers the way from its reported position in one period, capped by
+    /// GRBL at its `$11N` rates), or faults when that takes longer than `stop_timeout_s`.
+    fn check_dry_restart(&mut self, now: f64) -> Result<(), DriverError> {
+        let Some(r) = self.dry_restart else {
+            return Ok(());
+        };
+        let state = self.last_status.map(|s| s.state);
+        let answered = self.counter.lines() == 0 && self.counters.reports_parsed > r.reports_at;
+        if answered && matches!(state, Some(GrblState::Idle | GrblState::Jog)) {
+            let pos = self.last_status.map_or([0.0; 2], |s| s.position_usteps);
+            self.last_sent = Some(TimedTarget {
+                t_s: now - self.config.segment_s,
+                usteps: pos,
+            });
+            self.dry_restart = None;
+            return Ok(());
+        }
+        if now - r.since_s > self.config.stop_timeout_s {
+            return Err(DriverError::Dead(format!(
+                "GRBL ran its queued jog as a cycle after its planner ran dry (error:8) and was \
+                 not idle again within {} s (state {})",
+                self.config.stop_timeout_s,
+                state.map_or("no report", |s| s.name())
+            )));
+        }
+        Ok(())
     }
 
     fn on_status(&mut self, r: &StatusReport) {
@@ -751,6 +826,7 @@ impl<T: Transport> GrblDriver<T> {
             reports_unparsed: self.counters.reports_unparsed,
             errors: self.counters.errors,
             segments_skipped: self.counters.segments_skipped,
+            dry_restarts: self.counters.dry_restarts,
         }
     }
 
@@ -1040,6 +1116,7 @@ impl<T: Transport> GrblDriver<T> {
         self.lag_integral_s2 = 0.0;
         self.feed_scale = 1.0;
         self.last_moved = None;
+        self.dry_restart = None;
         self.streaming = false;
     }
 
@@ -1068,6 +1145,10 @@ impl<T: Transport> GrblDriver<T> {
         let Some(link) = &self.linked else {
             return Ok(());
         };
+        if self.dry_restart.is_some() {
+            self.counters.segments_held += 1;
+            return Ok(());
+        }
         let last = self.last_sent.unwrap_or(TimedTarget {
             t_s: now,
             usteps: target,
@@ -1121,6 +1202,8 @@ impl<T: Transport> GrblDriver<T> {
         while let Some(e) = self.events.pop_front() {
             match e {
                 Event::Ok | Event::Status | Event::Setting(..) => {}
+                // Counted and held by `on_dry_restart`.
+                Event::Error(codes::IDLE_ERROR) if self.dry_restart.is_some() => {}
                 Event::Error(c) => {
                     return Err(DriverError::Controller(format!(
                         "GRBL refused a jog segment: {}",
@@ -1361,6 +1444,7 @@ impl<T: Transport> Driver for GrblDriver<T> {
             self.pump(Duration::ZERO)?;
             self.stream_events()?;
             let now = self.now_s();
+            self.check_dry_restart(now)?;
             self.check_health(now)?;
             Ok(())
         })();
@@ -1498,6 +1582,10 @@ mod tests {
         dump: String,
         mpos: [f64; 2],
         silent: bool,
+        /// The state the status reports give (None: Idle).
+        state: Option<&'static str>,
+        /// Jog lines still to answer with `error:8`.
+        refuse_jogs: u32,
         lines: Vec<String>,
     }
 
@@ -1509,8 +1597,10 @@ mod tests {
                     SOFT_RESET => s.out.extend_from_slice(b"\r\nGrbl 1.1h ['$' for help]\r\n"),
                     STATUS_QUERY => {
                         let r = format!(
-                            "<Idle|MPos:{:.3},{:.3},0.000|Bf:15,128|FS:0,0|WCO:0.000,0.000,0.000>\r\n",
-                            s.mpos[0], s.mpos[1]
+                            "<{}|MPos:{:.3},{:.3},0.000|Bf:15,128|FS:0,0|WCO:0.000,0.000,0.000>\r\n",
+                            s.state.unwrap_or("Idle"),
+                            s.mpos[0],
+                            s.mpos[1]
                         );
                         s.out.extend_from_slice(r.as_bytes());
                     }
@@ -1521,7 +1611,10 @@ mod tests {
                             let d = s.dump.clone();
                             s.out.extend_from_slice(d.as_bytes());
                         }
-                        if !(s.silent && l.starts_with("$J=")) {
+                        if s.refuse_jogs > 0 && l.starts_with("$J=") {
+                            s.refuse_jogs -= 1;
+                            s.out.extend_from_slice(b"error:8\r\n");
+                        } else if !(s.silent && l.starts_with("$J=")) {
                             s.out.extend_from_slice(b"ok\r\n");
                         }
                         s.lines.push(l);
@@ -1697,5 +1790,79 @@ mod tests {
         assert_eq!(c.segments_sent, 3, "{c:?}");
         assert_eq!(c.segments_skipped, 4, "{c:?}");
         assert_eq!(c.max_in_flight_bytes, 96, "{c:?}");
+    }
+
+    /// Streams 4000 usteps/s on level (the fake follows) for `ticks` ticks of 20 ms; at tick
+    /// `refuse_at` the next jog is answered `error:8` and the reports say `state` until tick
+    /// `idle_at`. Returns the first fault and the tick it came at.
+    fn stream_through_a_dry_restart(
+        state: &'static str,
+        refuse_at: u32,
+        idle_at: u32,
+        ticks: u32,
+    ) -> (GrblDriver<Fake>, Fake, Option<(u32, DriverError)>) {
+        let (mut d, fake, clock, axes) = rig(GrblConfig::default());
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        for i in 0..ticks {
+            let t = f64::from(i) * 0.02;
+            {
+                let mut s = fake.inner.lock().expect("lock");
+                s.mpos = [4000.0 * t / 800.0, 0.0];
+                if i == refuse_at {
+                    s.refuse_jogs = 1;
+                    s.state = Some(state);
+                }
+                if i == idle_at {
+                    s.state = None;
+                }
+            }
+            if let Err(e) = d
+                .send_tick(moves([4000.0 * t, 0.0]))
+                .and_then(|()| d.finish_tick())
+            {
+                return (d, fake, Some((i, e)));
+            }
+            clock.advance(Duration::from_millis(20));
+        }
+        (d, fake, None)
+    }
+
+    // GRBL ran its queue as a cycle after its planner ran dry (`Run`, every `$J=` refused with
+    // error:8): the stream is held, not faulted, and resumes once GRBL reports Idle.
+    #[test]
+    fn a_dry_restart_holds_the_stream_until_grbl_is_idle_again() {
+        let (mut d, fake, fault) = stream_through_a_dry_restart("Run", 25, 60, 150);
+        assert!(fault.is_none(), "{fault:?}");
+        let c = d.counters();
+        assert_eq!(c.dry_restarts, 1, "{c:?}");
+        assert_eq!(c.segments_refused, 1, "{c:?}");
+        // Run from 0.5 s to 1.2 s: about six of the 0.1 s segment periods are held.
+        assert!((5..=8).contains(&c.segments_held), "{c:?}");
+        // Streaming resumed: jog lines after the refused one, the last one near the end.
+        let lines = fake.inner.lock().expect("lock").lines.clone();
+        let jogs: Vec<&String> = lines.iter().filter(|l| l.starts_with("$J=")).collect();
+        assert_eq!(jogs.len() as u64, c.segments_sent, "{c:?}");
+        assert!(c.segments_sent >= 12, "{c:?}");
+        let x_last: f64 = jogs
+            .last()
+            .and_then(|l| l.split(['X', ' ']).nth(3))
+            .and_then(|x| x.parse().ok())
+            .expect("an X word");
+        // Targets reach 4000 * 2.98 s / 800 = 14.9 mm (the driver plans no lead itself).
+        assert!(x_last > 14.0, "{jogs:?}");
+        assert_eq!(d.take_report().map(|r| r.dry_restarts), Some(1));
+    }
+
+    // A hold that never ends (a feed-hold button pressed) is a fault, within stop_timeout_s.
+    #[test]
+    fn a_dry_restart_that_never_returns_to_idle_is_a_fault() {
+        let (_d, _fake, fault) = stream_through_a_dry_restart("Hold:0", 25, u32::MAX, 1000);
+        let (tick, e) = fault.expect("a fault");
+        let text = e.to_string();
+        assert!(matches!(e, DriverError::Dead(_)), "{e:?}");
+        assert!(text.contains("error:8") && text.contains("Hold"), "{text}");
+        // Refused at 0.5 s, bound 5 s: the fault comes at about 5.5 s.
+        let at_s = f64::from(tick) * 0.02;
+        assert!((5.4..=5.8).contains(&at_s), "fault at {at_s} s: {text}");
     }
 }
