@@ -132,6 +132,35 @@ fn spawn(cfg: &Path, dir: &Path, extra: &[&str]) -> Child {
         .expect("platformd starts")
 }
 
+/// Waits (at most 120 s) until the daemon's stderr says it entered `phase` (the `status: PHASE`
+/// line it prints at each phase change when not on a terminal), so that a fault is made in
+/// motion however long planning took on a loaded machine; the rest of stderr is drained.
+fn wait_for_phase(child: &mut Child, phase: &str) {
+    let stderr = child.stderr.take().expect("stderr");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = tx.send(line);
+        }
+    });
+    let needle = format!("status: {phase} ");
+    let deadline = std::time::Instant::now() + Duration::from_secs(120);
+    let mut seen = Vec::new();
+    while let Ok(line) =
+        rx.recv_timeout(deadline.saturating_duration_since(std::time::Instant::now()))
+    {
+        if line.starts_with(&needle) {
+            return;
+        }
+        seen.push(line);
+    }
+    panic!("the daemon never reached {phase}:\n{}", seen.join("\n"));
+}
+
 fn the_log(dir: &Path) -> LogContents {
     let logs = files_ending(dir, ".mcap");
     assert_eq!(logs.len(), 1, "{logs:?}");
@@ -175,7 +204,6 @@ fn stdout(out: &Output) -> String {
 
 // Rows 1 and 2: a controller process frozen (SIGSTOP) and one killed (SIGKILL) mid-run.
 #[test]
-#[ignore = "real time against sim-controller processes: flaky on the shared 2-core machine; run with --include-ignored (docs/daemon.md)"]
 fn fault_table_frozen_and_killed_controllers() {
     let _pty = pty_lock();
     for kill in [false, true] {
@@ -197,10 +225,10 @@ fn fault_table_frozen_and_killed_controllers() {
                 ""
             },
         );
-        let child = spawn(&cfg, &dir, &["--no-home"]);
-        // Into the motion (move-to-start is instant: the simulators power up at neutral).
-        // Planning the storm in a debug build on a loaded machine takes seconds: well into the run.
-        std::thread::sleep(Duration::from_secs(8));
+        let mut child = spawn(&cfg, &dir, &["--no-home"]);
+        // Into the motion: the run phase (after the 1 s ramp-in), then a second of it.
+        wait_for_phase(&mut child, "run");
+        std::thread::sleep(Duration::from_secs(1));
         a.signal(if kill {
             nix::sys::signal::Signal::SIGKILL
         } else {
@@ -238,7 +266,20 @@ fn fault_table_frozen_and_killed_controllers() {
             assert!(!missed.is_empty(), "a missed reply");
             let first = missed[missed.len().saturating_sub(2)];
             let s = a.state();
-            assert!(s.contains("ESTOP") && !s.contains("ENABLED"), "{s}");
+            // The summary must be true about A. Resumed inside the daemon's 3 s of repeated
+            // ES (the test sends SIGCONT 1.5 s after SIGSTOP), A reads one and confirms it:
+            // then it must report ESTOP with its drivers off. Should a starved machine resume
+            // it only after the daemon gave up and exited, the summary must say "A NOT
+            // confirmed" (the frames it never read went with the pty's hang-up), and it is said.
+            if text.contains("A confirmed") {
+                assert!(s.contains("ESTOP") && !s.contains("ENABLED"), "{s}\n{text}");
+            } else {
+                assert!(text.contains("A NOT confirmed"), "{text}");
+                println!(
+                    "SEEN: controller A resumed after the daemon's ES window; summary said so, \
+                     A reports {s}"
+                );
+            }
             (
                 format!(
                     "{:.0} ms from the first tick without a reply",
@@ -319,15 +360,15 @@ fn fault_table_limit_switch() {
 
 // Row 4: a second stop request stops the axes where they are (ST), not e-stopped.
 #[test]
-#[ignore = "real time against sim-controller processes: flaky on the shared 2-core machine; run with --include-ignored (docs/daemon.md)"]
 fn fault_table_second_stop_request() {
     let _pty = pty_lock();
     let dir = temp_dir("fault_table_second_stop");
     let (a, b) = (Sim::start("level,lift"), Sim::start("swing,rotary"));
     let cfg = config(&dir, &a, &b, "[link]\nfault_after = 25\n");
-    let child = spawn(&cfg, &dir, &["--no-home"]);
-    // Planning the storm in a debug build on a loaded machine takes seconds: well into the run.
-    std::thread::sleep(Duration::from_secs(8));
+    let mut child = spawn(&cfg, &dir, &["--no-home"]);
+    // Into the motion: the run phase (after the 1 s ramp-in), then a second of it.
+    wait_for_phase(&mut child, "run");
+    std::thread::sleep(Duration::from_secs(1));
     let pid = nix::unistd::Pid::from_raw(i32::try_from(child.id()).expect("pid"));
     nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).expect("term");
     std::thread::sleep(Duration::from_millis(200));
