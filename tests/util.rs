@@ -136,12 +136,10 @@ pub struct AxisAudit {
 /// one tick to the next within the acceleration limit plus one microstep per tick^2 of
 /// quantisation (`|d - d_prev| <= A + 1`), in every phase: move-to-start, ramps, run, park, and
 /// the first tick after a gap (`/tick` `skipped_before > 0`: the controllers rested during the
-/// gap, so the step counts from rest). During homing the controller runs to its switch on its
-/// own at the homing speed (`HM`: the daemon commands nothing, the record's command is the
-/// reported position): its speed is checked (except on the tick homing ends, when the counter
-/// is set to the switch position), its start and its stop at the switch are steps in
-/// speed that no host planner shapes (as on GRBL), so the acceleration check restarts from rest
-/// after homing. Records lost from the logger's queue (a gap in `/tick` `tick` not explained by
+/// gap, so the step counts from rest). Homing is not judged: the controller runs to its switch
+/// on its own at the homing speed (`HM`, checked against the axis's limit at setup; the daemon
+/// commands nothing, and the record's command is the reported position, sampled at the
+/// exchanges' wall times), and the check restarts from rest after it. Records lost from the logger's queue (a gap in `/tick` `tick` not explained by
 /// skipped ticks) restart the check from the next pair. The limits come from the platform
 /// config stored in the log itself. Panics (fails the test) on any violation; returns the worst
 /// ratios per axis and appends them to `CARGO_TARGET_TMPDIR/limits-audit.tsv` (one line per

@@ -371,6 +371,9 @@ struct Linked {
     units: [GrblUnits; 2],
     /// Vector speed below which the lag is not observable, microsteps/s.
     min_speed_usteps_per_s: f64,
+    /// Each axis's rate limit, microsteps/s: a report that moved an axis much faster was
+    /// garbled on the line ([`GrblDriver::implausible_jump`]).
+    max_rate_usteps_per_s: [f64; 2],
 }
 
 /// What a stop or a disable waits for ([`GrblDriver::settle`]).
@@ -630,10 +633,14 @@ impl<T: Transport> GrblDriver<T> {
             Some(Event::Alarm(code.trim().parse().unwrap_or(0)))
         } else if line.starts_with('<') {
             match parse_status(line) {
-                Ok(r) => {
-                    self.on_status(&r);
-                    Some(Event::Status)
-                }
+                Ok(r) => match self.on_status(&r) {
+                    Ok(()) => Some(Event::Status),
+                    Err(why) => {
+                        self.counters.reports_unparsed += 1;
+                        tracing::warn!("GRBL status report taken for garbled ({why}): `{line}`");
+                        None
+                    }
+                },
                 Err(e) => {
                     self.counters.reports_unparsed += 1;
                     tracing::warn!("{e}");
@@ -708,32 +715,65 @@ impl<T: Transport> GrblDriver<T> {
         Ok(())
     }
 
-    fn on_status(&mut self, r: &StatusReport) {
-        let now = self.now_s();
-        let t = self.poll_sent_s.take().unwrap_or(now);
+    /// How far a report may move an axis from the last one, microsteps: twice its rate limit
+    /// over the time between the polls plus 0.1 s (a reply's own delay on the line), and 10
+    /// microsteps. GRBL's status reports carry no checksum, and one with a digit changed
+    /// still parses (seen from grbl-sim: a lift reported at 111.5 mm between two reports at
+    /// 33.7 and 33.5 mm); such a report must not become the feedback.
+    fn implausible_jump(&self, pos: [f64; 2], t_s: f64) -> Option<String> {
+        let (link, prev) = (self.linked.as_ref()?, self.last_status?);
+        let dt = (t_s - prev.t_s).max(0.0) + 0.1;
+        (0..2).find_map(|i| {
+            let moved = (pos[i] - prev.position_usteps[i]).abs();
+            let bound = 2.0 * link.max_rate_usteps_per_s[i] * dt + 10.0;
+            (moved > bound).then(|| {
+                format!(
+                    "axis {} moved {moved:.0} microsteps in {:.3} s, more than the {bound:.0} its rate allows",
+                    link.letters[i].letter(),
+                    dt - 0.1
+                )
+            })
+        })
+    }
+
+    /// A report taken as GRBL's word: its state and work offset are kept, and it counts.
+    fn accept_report(&mut self, state: GrblState, wco: [f64; 3], now: f64) {
+        self.state_seen = Some(state);
+        self.wco = wco;
         self.last_report_s = now;
         self.counters.reports_parsed += 1;
-        self.state_seen = Some(r.state);
-        if let Some(w) = r.wco {
-            self.wco = w;
-        }
+    }
+
+    /// Takes a parsed report: the feedback, the lag and the following error; `Err` (the
+    /// report is not used) where it cannot be true ([`GrblDriver::implausible_jump`]).
+    fn on_status(&mut self, r: &StatusReport) -> Result<(), String> {
+        let now = self.now_s();
+        let t = self.poll_sent_s.take().unwrap_or(now);
+        let wco = r.wco.unwrap_or(self.wco);
         let mpos = match (r.mpos, r.wpos) {
             (Some(m), _) => m,
-            (None, Some(w)) => [w[0] + self.wco[0], w[1] + self.wco[1], w[2] + self.wco[2]],
-            (None, None) => return, // parse_status refuses this
+            (None, Some(w)) => [w[0] + wco[0], w[1] + wco[1], w[2] + wco[2]],
+            (None, None) => return Err("no position".into()), // parse_status refuses this
         };
         let Some(link) = &self.linked else {
+            self.accept_report(r.state, wco, now);
             self.fresh = true;
-            return;
+            return Ok(());
         };
         let mut mpos_units = [0.0; 2];
         let mut pos = [0.0; 2];
         for i in 0..2 {
             let g = link.letters[i].index();
             mpos_units[i] = mpos[g];
-            pos[i] = link.units[i].to_usteps(mpos[g] - self.wco[g]);
+            pos[i] = link.units[i].to_usteps(mpos[g] - wco[g]);
         }
         let min_speed = link.min_speed_usteps_per_s;
+        if self.streaming
+            && let Some(why) = self.implausible_jump(pos, t)
+        {
+            return Err(why);
+        }
+        self.accept_report(r.state, wco, now);
         let mut status = GrblStatus {
             t_s: t,
             state: r.state,
@@ -796,6 +836,7 @@ impl<T: Transport> GrblDriver<T> {
         self.last_status = Some(status);
         self.report = Some(self.report_of(&status));
         self.fresh = true;
+        Ok(())
     }
 
     /// `status` for the log, in GRBL's units.
@@ -1032,6 +1073,7 @@ impl<T: Transport> GrblDriver<T> {
                 letters,
                 units,
                 min_speed_usteps_per_s: 0.01 * max_rate,
+                max_rate_usteps_per_s: axes.map(|a| f64::from(a.max_rate_usteps_per_s())),
             },
             expected,
         ))
@@ -1586,6 +1628,8 @@ mod tests {
         state: Option<&'static str>,
         /// Jog lines still to answer with `error:8`.
         refuse_jogs: u32,
+        /// The next status report gives this position instead (a report garbled on the line).
+        glitch: Option<[f64; 2]>,
         lines: Vec<String>,
     }
 
@@ -1599,8 +1643,8 @@ mod tests {
                         let r = format!(
                             "<{}|MPos:{:.3},{:.3},0.000|Bf:15,128|FS:0,0|WCO:0.000,0.000,0.000>\r\n",
                             s.state.unwrap_or("Idle"),
-                            s.mpos[0],
-                            s.mpos[1]
+                            s.glitch.map_or(s.mpos[0], |g| g[0]),
+                            s.glitch.take().map_or(s.mpos[1], |g| g[1])
                         );
                         s.out.extend_from_slice(r.as_bytes());
                     }
@@ -1864,5 +1908,36 @@ mod tests {
         // Refused at 0.5 s, bound 5 s: the fault comes at about 5.5 s.
         let at_s = f64::from(tick) * 0.02;
         assert!((5.4..=5.8).contains(&at_s), "fault at {at_s} s: {text}");
+    }
+
+    // A report with a digit changed on the line still parses; one that moves an axis further
+    // than twice its rate allows is counted as unparsed and never becomes the feedback.
+    #[test]
+    fn a_garbled_report_that_still_parses_is_not_taken() {
+        let (mut d, fake, clock, axes) = rig(GrblConfig::default());
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        let mut seen = Vec::new();
+        for i in 0..100 {
+            let t = f64::from(i) * 0.02;
+            {
+                let mut s = fake.inner.lock().expect("lock");
+                s.mpos = [0.5 * t, 0.0];
+                if i == 50 {
+                    // 78 mm off on lift, as seen from grbl-sim.
+                    s.glitch = Some([0.5 * t, 78.0]);
+                }
+            }
+            d.send_tick(moves([400.0 * t, 0.0])).expect("send");
+            let r = d.finish_tick().expect("no fault");
+            if let TickReply::Feedback(fb) = r {
+                seen.push(fb.positions_usteps);
+            }
+            clock.advance(Duration::from_millis(20));
+        }
+        let c = d.counters();
+        assert_eq!(c.reports_unparsed, 1, "{c:?}");
+        assert!(c.reports_parsed >= 35, "{c:?}");
+        // Lift stays at 0 in every feedback (78 mm would be 62 400 microsteps).
+        assert!(seen.iter().all(|p| p[1] == 0), "{seen:?}");
     }
 }
