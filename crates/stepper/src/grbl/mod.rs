@@ -398,6 +398,9 @@ struct SettleWait {
     refused: Option<&'static str>,
 }
 
+/// How long a status query outside the stream (connect, `query`) waits before it asks again, s.
+const QUERY_RETRY_S: f64 = 0.25;
+
 /// A GRBL 1.1 board driving two platform axes over `T`.
 pub struct GrblDriver<T: Transport> {
     transport: T,
@@ -429,6 +432,8 @@ pub struct GrblDriver<T: Transport> {
     feed_scale: f64,
     last_moved: Option<(f64, [f64; 2])>,
     dry_restart: Option<DryRestart>,
+    /// The last report taken for garbled: (time, position), microsteps.
+    rejected: Option<(f64, [f64; 2])>,
     counters: GrblCounters,
     fault: Option<String>,
     /// The latest report for the log, until taken.
@@ -488,6 +493,7 @@ impl<T: Transport> GrblDriver<T> {
             feed_scale: 1.0,
             last_moved: None,
             dry_restart: None,
+            rejected: None,
             counters: GrblCounters::default(),
             fault: None,
             report: None,
@@ -720,11 +726,25 @@ impl<T: Transport> GrblDriver<T> {
     /// microsteps. GRBL's status reports carry no checksum, and one with a digit changed
     /// still parses (seen from grbl-sim: a lift reported at 111.5 mm between two reports at
     /// 33.7 and 33.5 mm); such a report must not become the feedback.
+    ///
+    /// A report that is far from the last one taken but near the one rejected before it is
+    /// taken: two in a row that agree are GRBL's word (a work offset that changed, say), not
+    /// noise, so one wrong reference cannot make every later report look garbled.
     fn implausible_jump(&self, pos: [f64; 2], t_s: f64) -> Option<String> {
-        let (link, prev) = (self.linked.as_ref()?, self.last_status?);
-        let dt = (t_s - prev.t_s).max(0.0) + 0.1;
+        let prev = self.last_status?;
+        let why = self.jump_from(prev.t_s, prev.position_usteps, pos, t_s)?;
+        match self.rejected {
+            Some((t0, p0)) if self.jump_from(t0, p0, pos, t_s).is_none() => None,
+            _ => Some(why),
+        }
+    }
+
+    /// Why `pos` at `t_s` cannot follow `from` at `t0_s`, if it cannot.
+    fn jump_from(&self, t0_s: f64, from: [f64; 2], pos: [f64; 2], t_s: f64) -> Option<String> {
+        let link = self.linked.as_ref()?;
+        let dt = (t_s - t0_s).max(0.0) + 0.1;
         (0..2).find_map(|i| {
-            let moved = (pos[i] - prev.position_usteps[i]).abs();
+            let moved = (pos[i] - from[i]).abs();
             let bound = 2.0 * link.max_rate_usteps_per_s[i] * dt + 10.0;
             (moved > bound).then(|| {
                 format!(
@@ -771,8 +791,10 @@ impl<T: Transport> GrblDriver<T> {
         if self.streaming
             && let Some(why) = self.implausible_jump(pos, t)
         {
+            self.rejected = Some((t, pos));
             return Err(why);
         }
+        self.rejected = None;
         self.accept_report(r.state, wco, now);
         let mut status = GrblStatus {
             t_s: t,
@@ -953,22 +975,31 @@ impl<T: Transport> GrblDriver<T> {
 
     /// Sends `?` and waits for a report.
     fn query_status(&mut self) -> Result<GrblStatus, DriverError> {
-        let deadline = self.now_s() + self.config.dead_after_s.max(0.5);
-        self.poll_sent_s = Some(self.now_s());
-        self.transport.send(&[STATUS_QUERY])?;
+        let wait_s = self.config.dead_after_s.max(0.5);
+        let deadline = self.now_s() + wait_s;
+        // A report lost or garbled on the line (no checksum; seen from grbl-sim at connect) is
+        // asked for again every QUERY_RETRY_S until the deadline.
         loop {
-            match self.next_event(deadline)? {
-                Some(Event::Status) => break,
-                Some(Event::Alarm(c)) => {
-                    return Err(DriverError::Controller(codes::describe_alarm(c)));
+            self.poll_sent_s = Some(self.now_s());
+            self.transport.send(&[STATUS_QUERY])?;
+            let round = (self.now_s() + QUERY_RETRY_S).min(deadline);
+            let reported = loop {
+                match self.next_event(round)? {
+                    Some(Event::Status) => break true,
+                    Some(Event::Alarm(c)) => {
+                        return Err(DriverError::Controller(codes::describe_alarm(c)));
+                    }
+                    Some(_) => {}
+                    None => break false,
                 }
-                Some(_) => {}
-                None => {
-                    return Err(DriverError::Dead(format!(
-                        "GRBL sent no status report within {} s",
-                        self.config.dead_after_s.max(0.5)
-                    )));
-                }
+            };
+            if reported {
+                break;
+            }
+            if self.now_s() >= deadline {
+                return Err(DriverError::Dead(format!(
+                    "GRBL sent no status report within {wait_s} s"
+                )));
             }
         }
         self.fresh = false;
@@ -1939,5 +1970,25 @@ mod tests {
         assert!(c.reports_parsed >= 35, "{c:?}");
         // Lift stays at 0 in every feedback (78 mm would be 62 400 microsteps).
         assert!(seen.iter().all(|p| p[1] == 0), "{seen:?}");
+    }
+
+    // A change that persists (two reports in a row that agree) is GRBL's word: taken after
+    // one rejection, so a wrong reference cannot make every later report look garbled.
+    #[test]
+    fn a_jump_that_persists_is_taken_after_one_report() {
+        let (mut d, fake, clock, axes) = rig(GrblConfig::default());
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        for i in 0..100 {
+            let t = f64::from(i) * 0.02;
+            // Lift jumps by 50 mm at tick 50 and stays there.
+            let lift_mm = if i >= 50 { 50.0 } else { 0.0 };
+            fake.inner.lock().expect("lock").mpos = [0.5 * t, lift_mm];
+            d.send_tick(moves([400.0 * t, 0.0])).expect("send");
+            d.finish_tick().expect("no fault");
+            clock.advance(Duration::from_millis(20));
+        }
+        assert_eq!(d.counters().reports_unparsed, 1, "{:?}", d.counters());
+        let lift = d.last_status().expect("status").position_usteps[1];
+        assert_eq!(lift, 50.0 * 800.0);
     }
 }
