@@ -4,7 +4,10 @@
 //! alarm end the run as controller faults (exit 3). Controller B is a native virtual controller
 //! served by `platformd sim-controller` in its own process, or a second GRBL board.
 
-use super::{all_real_time, rates_text, sim_clock_rates, sim_exe, sim_lock, yield_firmware_thread};
+use super::{
+    all_real_time, rates_text, sim_clock_rates, sim_exe, sim_lock, unparsed_within_bound,
+    yield_firmware_thread,
+};
 use crate::util::{files_ending, pty_lock, read_log, temp_dir};
 use daemon::logformat::Topic;
 use serialport::{SerialPort, TTYPort};
@@ -211,9 +214,10 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
         // A fault of either controller: on a machine that starves the firmware, the native
         // B (its own paced process) misses its replies too. One symptom is taken even with the
         // clock at real time before and after: the stepper frozen in Jog while the firmware
-        // still answers (docs/controllers.md, "The simulator's clock": grbl-sim's cli()/sei()
-        // only set a flag its other thread reads; suspected, not proven, to freeze the stepper).
-        // It is retried and said, never passed silently.
+        // still answers (docs/controllers.md, "The simulator's clock": grbl-sim's status
+        // register is one global both its threads save and restore, which can leave the
+        // stepper interrupt disabled for good; read in its code, not observed). It is retried
+        // and said, never passed silently.
         let frozen_in_jog = t.contains("GRBL stopped following") && t.contains("(state Jog");
         assert!(
             o.status.code() == Some(3)
@@ -221,19 +225,22 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
                 && (frozen_in_jog || !(all_real_time(&before) && all_real_time(&after))),
             "attempt {attempt} ({rates}): {t}"
         );
+        let why = if frozen_in_jog {
+            "the firmware's stepper froze in Jog"
+        } else {
+            "the firmware fell behind real time"
+        };
         if attempt == 3 {
             // Three starved firmwares in a row: the daemon faulted cleanly each time (exit 3,
             // the board's emergency stop confirmed), which is what it must do; the run itself
             // could not be judged. Said plainly.
             eprintln!(
-                "SEEN: the machine did not give the simulated firmware real time in three runs \
-                 ({rates}); the daemon faulted cleanly each time, the run was not judged\n{t}"
+                "SEEN: three runs ended in a fault the simulator causes (the last: {why}, \
+                 {rates}); the daemon faulted cleanly each time, the run was not judged\n{t}"
             );
             return;
         }
-        eprintln!(
-            "attempt {attempt}: the firmware fell behind real time ({rates}); trying again\n{t}"
-        );
+        eprintln!("attempt {attempt}: {why} ({rates}); trying again\n{t}");
         drop(board);
         board = Board::start(&exe, &format!("grbl_daemon_setup_fw{attempt}"));
         let cfg2 = config(&dir, &board.path, &b.path, false, 10.0);
@@ -509,7 +516,7 @@ fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
         ));
     }
     assert!(signalled && t.contains("parked at neutral"), "{t}");
-    for (c, msgs) in ["a", "b"].iter().zip(&status) {
+    for (i, (c, msgs)) in ["a", "b"].iter().zip(&status).enumerate() {
         let last = msgs
             .last()
             .unwrap_or_else(|| panic!("controller {c} logged no report"));
@@ -517,12 +524,10 @@ fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
         // Reports parsed, as the stream test judges them: a status report the simulator garbles
         // now and then (seen in CI: 1 of 1577, its clock at 0.63x) is counted, not parsed; at
         // most one in a hundred. None refused.
-        let unparsed = last["reports_unparsed"].as_u64().unwrap_or(u64::MAX);
+        let unparsed = last["reports_unparsed"].as_u64().unwrap_or(u64::MAX / 100);
         let reports = last["report"].as_u64().unwrap_or(0);
-        assert!(
-            unparsed.saturating_mul(100) <= reports,
-            "controller {c}: {unparsed} of {reports} reports unparsed: {last}"
-        );
+        let clock = [clock_before[i], clock_after[i]];
+        unparsed_within_bound(unparsed, reports, &clock, &format!("controller {c}"));
         // error:8 answers of a dry restart (GRBL ran its queue as a cycle) are held, not
         // counted here; the log says how many there were.
         assert_eq!(last["errors"], 0, "controller {c}: no error: reply: {last}");
