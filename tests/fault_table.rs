@@ -12,7 +12,9 @@
 //! virtual controller whose step-rate ceiling is too low to follow.
 
 use crate::util::workspace_root;
-use crate::util::{LogContents, files_ending, platformd_bin, pty_lock, read_log, temp_dir};
+use crate::util::{
+    LogContents, SimController, files_ending, platformd_bin, pty_lock, read_log, temp_dir,
+};
 use daemon::axes::ControllerId;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
@@ -22,36 +24,14 @@ use stepper::controller::{Controller, LinkConfig};
 use stepper::protocol::AxisStatus;
 use stepper::transport::SerialTransport;
 
-/// `platformd sim-controller --axes A,B --baud 115200` in its own process.
-struct Sim {
-    child: Child,
-    path: String,
+/// A `platformd sim-controller --axes A,B --baud 115200` process (`util::SimController`).
+type Sim = SimController;
+
+fn sim(axes: &str) -> Sim {
+    SimController::start(&["--axes", axes, "--baud", "115200"])
 }
 
-impl Sim {
-    fn start(axes: &str) -> Sim {
-        use std::io::BufRead;
-        let mut child = Command::new(platformd_bin())
-            .args(["sim-controller", "--axes", axes, "--baud", "115200"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("sim-controller starts");
-        let mut line = String::new();
-        std::io::BufReader::new(child.stdout.take().expect("stdout"))
-            .read_line(&mut line)
-            .expect("sim-controller prints its path");
-        Sim {
-            child,
-            path: line.trim().to_owned(),
-        }
-    }
-
-    fn signal(&self, s: nix::sys::signal::Signal) {
-        let pid = nix::unistd::Pid::from_raw(i32::try_from(self.child.id()).expect("pid"));
-        nix::sys::signal::kill(pid, s).expect("signal");
-    }
-
+impl SimController {
     /// What the controller reports now, as `ENABLED|ESTOP|...` per axis.
     fn state(&self) -> String {
         let t = match SerialTransport::open(&self.path, 115_200) {
@@ -73,13 +53,6 @@ impl Sim {
             }
         }
         format!("no answer ({last})")
-    }
-}
-
-impl Drop for Sim {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
     }
 }
 
@@ -212,7 +185,7 @@ fn fault_table_frozen_and_killed_controllers() {
         } else {
             "fault_table_frozen"
         });
-        let (a, b) = (Sim::start("level,lift"), Sim::start("swing,rotary"));
+        let (a, b) = (sim("level,lift"), sim("swing,rotary"));
         // The frozen row measures the default fault_after (3); a disconnect is seen at once
         // whatever it is, so there a loaded machine's late replies must not fault A first.
         let cfg = config(
@@ -321,7 +294,7 @@ fn fault_table_frozen_and_killed_controllers() {
 fn fault_table_limit_switch() {
     let _pty = pty_lock();
     let dir = temp_dir("fault_table_limit");
-    let (a, b) = (Sim::start("level,lift"), Sim::start("swing,rotary"));
+    let (a, b) = (sim("level,lift"), sim("swing,rotary"));
     let cfg = config(
         &dir,
         &a,
@@ -363,7 +336,7 @@ fn fault_table_limit_switch() {
 fn fault_table_second_stop_request() {
     let _pty = pty_lock();
     let dir = temp_dir("fault_table_second_stop");
-    let (a, b) = (Sim::start("level,lift"), Sim::start("swing,rotary"));
+    let (a, b) = (sim("level,lift"), sim("swing,rotary"));
     let cfg = config(&dir, &a, &b, "[link]\nfault_after = 25\n");
     let mut child = spawn(&cfg, &dir, &["--no-home"]);
     // Into the motion: the run phase (after the 1 s ramp-in), then a second of it.

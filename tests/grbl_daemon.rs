@@ -8,10 +8,10 @@ use super::{
     all_real_time, rates_text, sim_clock_rates, sim_exe, sim_lock, unparsed_within_bound,
     yield_firmware_thread,
 };
-use crate::util::{files_ending, pty_lock, read_log, temp_dir};
+use crate::util::{SimController, files_ending, pty_lock, read_log, temp_dir};
 use daemon::logformat::Topic;
 use serialport::{SerialPort, TTYPort};
-use std::io::{BufRead, BufReader, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -78,38 +78,6 @@ fn owned(master: TTYPort) -> std::os::fd::OwnedFd {
     unsafe { std::os::fd::OwnedFd::from_raw_fd(fd) }
 }
 
-/// `platformd sim-controller --axes swing,rotary` in its own process, and its path.
-struct NativeB {
-    child: Child,
-    path: String,
-}
-
-impl NativeB {
-    fn start() -> NativeB {
-        let mut child = platformd()
-            .args(["sim-controller", "--axes", "swing,rotary"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("sim-controller starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().expect("stdout"))
-            .read_line(&mut line)
-            .expect("sim-controller prints its path");
-        NativeB {
-            child,
-            path: line.trim().to_owned(),
-        }
-    }
-}
-
-impl Drop for NativeB {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 fn config(dir: &Path, a: &str, b: &str, b_grbl: bool, lag: f64) -> PathBuf {
     let b_driver = if b_grbl { "grbl" } else { "native" };
     // Controller B, when native, is a separate paced process on a 2-core machine that the
@@ -166,7 +134,7 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
     let _sim = sim_lock();
     let dir = temp_dir("grbl_daemon_setup");
     let board = Board::start(&exe, "grbl_daemon_setup_fw");
-    let b = NativeB::start();
+    let b = SimController::start(&["--axes", "swing,rotary"]);
     let cfg = config(&dir, &board.path, &b.path, false, 10.0);
 
     let o = run(&cfg, &dir, "5");
@@ -274,7 +242,7 @@ fn daemon_on_grbl_faults_when_the_firmware_dies_or_alarms() {
     for (case, kill) in [("killed", true), ("alarm", false)] {
         let dir = temp_dir(&format!("grbl_daemon_{case}"));
         let mut board = Board::start(&exe, &format!("grbl_daemon_{case}_fw"));
-        let b = NativeB::start();
+        let b = SimController::start(&["--axes", "swing,rotary"]);
         let cfg = config(&dir, &board.path, &b.path, false, 10.0);
         let o = grbl_setup(&cfg, "a");
         assert!(o.status.success(), "{}", text(&o));

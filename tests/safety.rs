@@ -3,7 +3,9 @@
 //! Library-level tests drive the real runner and the real serial path over pty pairs against
 //! virtual controllers on a manual clock; binary-level tests run `platformd --simulate`.
 
-use crate::util::{files_ending, platformd_bin, pty_lock, read_log, temp_dir, workspace_root};
+use crate::util::{
+    SimController, files_ending, platformd_bin, pty_lock, read_log, temp_dir, workspace_root,
+};
 use daemon::axes::{AxisId, ControllerId, PerController};
 use daemon::config::Config;
 use daemon::log::{Logger, Phase};
@@ -331,47 +333,14 @@ fn tick_rates_without_a_period_exit_2() {
     assert!(files_ending(&dir, ".mcap").is_empty());
 }
 
-/// `platformd sim-controller --axes A,B` in its own process and the path it serves.
-struct SimController {
-    child: std::process::Child,
-    path: String,
-}
-
-impl SimController {
-    fn start(axes: &str) -> SimController {
-        use std::io::BufRead;
-        let mut child = Command::new(platformd_bin())
-            .args(["sim-controller", "--axes", axes])
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .expect("sim-controller starts");
-        let mut line = String::new();
-        std::io::BufReader::new(child.stdout.take().expect("stdout"))
-            .read_line(&mut line)
-            .expect("sim-controller prints its path");
-        SimController {
-            child,
-            path: line.trim().to_owned(),
-        }
-    }
-}
-
-impl Drop for SimController {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 // Issue 10.7: with the two controllers' ports swapped, the identity check refuses the run
 // naming what the controller reports (exit 3) before anything moves; wired right, it runs.
 // Before: the identity was discarded and the run died on an out-of-travel error.
 #[test]
 fn swapped_controllers_are_refused_by_their_identity() {
     let dir = temp_dir("safety_identity");
-    let ll = SimController::start("level,lift");
-    let sr = SimController::start("swing,rotary");
+    let ll = SimController::start(&["--axes", "level,lift"]);
+    let sr = SimController::start(&["--axes", "swing,rotary"]);
     let cfg = |a: &str, b: &str| {
         write_config(
             &dir,

@@ -307,3 +307,44 @@ pub fn test_logger(name: &str, plan: &daemon::run_plan::RunPlan) -> (daemon::log
     let logger = daemon::log::Logger::start(&dir, info, 100_000, true).expect("logger");
     (logger, dir)
 }
+
+/// `platformd sim-controller ARGS` in its own process and the pty path it prints and serves;
+/// killed and reaped on drop.
+pub struct SimController {
+    pub child: std::process::Child,
+    pub path: String,
+}
+
+impl SimController {
+    pub fn start(args: &[&str]) -> SimController {
+        use std::io::BufRead;
+        let mut child = std::process::Command::new(platformd_bin())
+            .arg("sim-controller")
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("sim-controller starts");
+        let mut line = String::new();
+        std::io::BufReader::new(child.stdout.take().expect("stdout"))
+            .read_line(&mut line)
+            .expect("sim-controller prints its path");
+        SimController {
+            child,
+            path: line.trim().to_owned(),
+        }
+    }
+
+    /// Sends `s` to the controller's process (SIGSTOP freezes it, SIGKILL kills it).
+    pub fn signal(&self, s: nix::sys::signal::Signal) {
+        let pid = nix::unistd::Pid::from_raw(i32::try_from(self.child.id()).expect("pid"));
+        nix::sys::signal::kill(pid, s).expect("signal");
+    }
+}
+
+impl Drop for SimController {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
