@@ -559,11 +559,12 @@ fn speaks_the_systemd_notify_protocol() {
 }
 
 // The shipped unit: Type=notify with a watchdog, restart on failure, a dedicated user in
-// dialout, serial devices reachable (DeviceAllow, no PrivateDevices), a state directory.
+// dialout, a state directory, and a private /dev into which every port of the shipped platform
+// config is bound (or PrivateDevices would hide the serial ports).
 #[test]
 fn shipped_systemd_unit_has_the_required_settings() {
-    let unit =
-        std::fs::read_to_string(workspace_root().join("configs/platformd.service")).expect("unit");
+    let root = workspace_root();
+    let unit = std::fs::read_to_string(root.join("configs/platformd.service")).expect("unit");
     let has = |line: &str| unit.lines().any(|l| l.trim() == line);
     for line in [
         "Type=notify",
@@ -573,16 +574,28 @@ fn shipped_systemd_unit_has_the_required_settings() {
         "StateDirectory=platformd",
         "DeviceAllow=char-ttyUSB rw",
         "RestartPreventExitStatus=2",
+        "PrivateDevices=yes",
+        "PrivateUsers=yes",
     ] {
         assert!(has(line), "missing {line}");
     }
     assert!(unit.lines().any(|l| l.starts_with("WatchdogSec=")));
-    assert!(
-        !unit
-            .lines()
-            .any(|l| l.trim_start().starts_with("PrivateDevices=")),
-        "PrivateDevices would hide the serial ports"
-    );
+    let bound: Vec<&str> = unit
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("BindPaths="))
+        .flat_map(str::split_whitespace)
+        .map(|p| p.trim_start_matches('-'))
+        .collect();
+    let config = std::fs::read_to_string(root.join("configs/platform.toml")).expect("config");
+    let ports: Vec<&str> = config
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("port = \""))
+        .filter_map(|l| l.split('"').next())
+        .collect();
+    assert_eq!(ports.len(), 2, "the shipped config's ports: {ports:?}");
+    for port in ports {
+        assert!(bound.contains(&port), "{port} is not bound: {bound:?}");
+    }
 }
 
 // `platformd sim-controller` prints a pty path and serves the protocol there until stopped: a

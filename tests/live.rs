@@ -476,8 +476,8 @@ fn the_foxglove_layout_names_real_topics_and_fields() {
     );
 }
 
-// The unit's systemd-analyze score, where systemd's tools are installed: the shipped unit at
-// most 1.2, and the network drop-in (live view, feed) opens only what it says.
+// The unit's systemd-analyze score, where systemd's tools are installed: at most 1.2 for the
+// shipped unit and with the network drop-in (live view, feed), which opens only what it says.
 #[test]
 fn the_unit_scores_at_most_1_2() {
     let root = workspace_root();
@@ -519,7 +519,7 @@ fn the_unit_scores_at_most_1_2() {
     .expect("drop-in");
     let with_network = score(&dir.join("platformd.service")).expect("scored");
     assert!(
-        with_network > base && with_network <= 2.0,
+        with_network > base && with_network <= 1.2,
         "{base} -> {with_network}"
     );
     let text = std::fs::read_to_string(root.join("dist/systemd/network.conf")).expect("drop-in");
