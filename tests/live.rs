@@ -528,3 +528,78 @@ fn the_unit_scores_at_most_1_2() {
             && text.contains("RestrictAddressFamilies=AF_UNIX AF_INET AF_INET6")
     );
 }
+
+// A client that subscribes to every topic and then stops reading: once the sockets' buffers
+// are full the SDK's backlog for it overflows and drops its oldest messages. The SDK counts
+// none of that; the summary and the log's closing note say how often it reported it.
+#[test]
+fn a_client_that_stops_reading_is_reported() {
+    let _pty = pty_lock();
+    let dir = temp_dir("live_stalled_client");
+    let (child, lines) = spawn_run(&dir, &["--live", "0", "--fast", "--duration-s", "900"]);
+    let mut seen = Vec::new();
+    let url = live_url(&lines, &mut seen);
+    let mut ws = connect(&url);
+    let mut ids = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while ids.len() < Topic::ALL.len() && Instant::now() < deadline {
+        let Ok(Ws::Text(t)) = ws.read() else { continue };
+        let v: Value = serde_json::from_str(&t).expect("JSON");
+        if v["op"] == "advertise" {
+            for c in v["channels"].as_array().expect("channels") {
+                ids.push(c["id"].as_u64().expect("id"));
+            }
+        }
+    }
+    assert_eq!(ids.len(), Topic::ALL.len(), "every topic advertised");
+    let subs: Vec<Value> = ids
+        .iter()
+        .enumerate()
+        .map(|(i, id)| serde_json::json!({"id": i + 1, "channelId": id}))
+        .collect();
+    ws.send(Ws::Text(
+        serde_json::json!({"op": "subscribe", "subscriptions": subs})
+            .to_string()
+            .into(),
+    ))
+    .expect("subscribe");
+    // From here on the client reads nothing until the run has ended, which it must (the SDK's
+    // shutdown alone would wait for this client for ever).
+    let pid = nix::unistd::Pid::from_raw(child.id() as i32);
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    let Ok(out) = rx.recv_timeout(Duration::from_secs(600)) else {
+        let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGKILL);
+        panic!("the run did not exit with a client that stopped reading: {seen:#?}");
+    };
+    let out = out.expect("run ends");
+    drop(ws);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{seen:#?}");
+    let reports = |text: &str| -> Option<u64> {
+        let (_, rest) = text.split_once("backlog")?;
+        let (_, rest) = rest.split_once("full ")?;
+        rest.split_whitespace().next()?.parse().ok()
+    };
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("live view: "))
+        .unwrap_or_else(|| panic!("no live view line in the summary: {stdout}"));
+    let in_summary = reports(line).unwrap_or_else(|| panic!("no count: {line}"));
+    assert!(in_summary >= 1, "{line}");
+    let logs = files_ending(&dir.join("logs"), ".mcap");
+    let log = read_log(logs.last().expect("a log"), false);
+    let last = log
+        .topic(Topic::Events)
+        .last()
+        .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
+        .expect("events");
+    assert!(last.starts_with("live view: "), "{last}");
+    // The summary is made after the log's last event; the live thread may still have been
+    // handing the SDK messages in between.
+    let in_log = reports(&last).unwrap_or_else(|| panic!("no count: {last}"));
+    assert!(in_log >= 1 && in_log <= in_summary, "{last} / {line}");
+    eprintln!("summary: {line}\nlog: {last}");
+}

@@ -83,11 +83,18 @@ pub fn init_tracing(v: Verbosity) {
         Verbosity::Normal => "warn",
         Verbosity::Verbose => "info",
     };
+    use tracing_subscriber::prelude::*;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
+    // Beside the console, each with its own filter: the count of the Foxglove SDK's slow-client
+    // reports (info events the console does not show by default).
+    let _ = tracing_subscriber::registry()
+        .with(
+            tracing_subscriber::fmt::layer()
+                .with_writer(std::io::stderr)
+                .with_filter(filter),
+        )
+        .with(crate::live::SdkBacklogReports.with_filter(crate::live::SdkBacklogReports::filter()))
         .try_init();
 }
 

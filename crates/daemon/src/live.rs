@@ -15,8 +15,11 @@
 //! counted ([`Live::dropped`], in the run's summary), never waited for. The live thread
 //! (`platformd-live`) encodes only the topics some client subscribed to and gives them to the
 //! SDK, whose server runs on its own tokio threads; each client has a backlog
-//! ([`CLIENT_BACKLOG`] messages) from which the SDK drops the oldest when that client is slow
-//! (the SDK does not report those drops; it logs "outbox for client ... full").
+//! ([`CLIENT_BACKLOG`] messages) from which the SDK drops the oldest when that client is slow.
+//! The SDK counts none of those drops; it only logs "outbox for client ... full" (at `info`, at
+//! most once per 30 s for the whole process). [`SdkBacklogReports`], a `tracing` layer, counts
+//! those events, so the summary and the log can at least say that, and how often, the SDK
+//! reported a client falling behind.
 
 use crate::input::InputError;
 use crate::log::{LogTap, Tapped};
@@ -97,6 +100,89 @@ pub struct LiveError {
     pub why: String,
 }
 
+/// How long the end of a run waits for the SDK's server to close its connections.
+pub const SHUTDOWN_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// How often the Foxglove SDK reported a client's backlog full, since the process started.
+static SDK_BACKLOG_FULL_REPORTS: AtomicU64 = AtomicU64::new(0);
+
+/// What the live view lost: records dropped by its own queue, and the Foxglove SDK's reports
+/// of a slow client's backlog full (each report stands for at least one dropped message).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LiveDrops {
+    /// Records dropped because the live queue was full.
+    pub queue_dropped: u64,
+    /// "outbox for client ... full" events the SDK logged during the run (it logs at most one
+    /// per 30 s and never says how many messages it dropped).
+    pub sdk_backlog_full_reports: u64,
+    /// The server had not closed its connections [`SHUTDOWN_WAIT`] after the stop (a client
+    /// that stopped reading holds its connection): left to the process's exit.
+    pub close_abandoned: bool,
+}
+
+impl LiveDrops {
+    /// `N records dropped (live queue full); the SDK reported a client's backlog full M times`.
+    pub fn describe(&self) -> String {
+        let mut s = format!(
+            "{} records dropped (live queue full); the Foxglove SDK reported a slow client's \
+             backlog full {} times (at most once per 30 s, without a count)",
+            self.queue_dropped, self.sdk_backlog_full_reports
+        );
+        if self.close_abandoned {
+            s.push_str(&format!(
+                "; the server had not closed its connections {} s after the stop (a client \
+                 stopped reading) and was left to the exit",
+                SHUTDOWN_WAIT.as_secs()
+            ));
+        }
+        s
+    }
+}
+
+/// SDK reports since `start` (a snapshot of the process-wide count).
+fn sdk_reports_since(start: u64) -> u64 {
+    SDK_BACKLOG_FULL_REPORTS
+        .load(Ordering::Relaxed)
+        .saturating_sub(start)
+}
+
+/// A `tracing` layer that counts the Foxglove SDK's "outbox for client ... full" events: the
+/// only sign the SDK gives that it dropped a slow client's oldest messages. Give it with
+/// [`SdkBacklogReports::filter`], so that it sees the SDK's `info` events whatever the console
+/// filter is, and nothing else.
+pub struct SdkBacklogReports;
+
+impl SdkBacklogReports {
+    /// The events the layer needs: the SDK's (`foxglove` targets), `info` and above.
+    pub fn filter() -> tracing_subscriber::filter::Targets {
+        tracing_subscriber::filter::Targets::new().with_target("foxglove", tracing::Level::INFO)
+    }
+}
+
+impl<S: tracing::Subscriber> tracing_subscriber::Layer<S> for SdkBacklogReports {
+    fn on_event(
+        &self,
+        event: &tracing::Event<'_>,
+        _ctx: tracing_subscriber::layer::Context<'_, S>,
+    ) {
+        struct IsBacklogFull(bool);
+        impl tracing::field::Visit for IsBacklogFull {
+            fn record_debug(&mut self, f: &tracing::field::Field, v: &dyn std::fmt::Debug) {
+                // Rare (throttled by the SDK), so formatting the message is no cost.
+                if f.name() == "message" {
+                    let text = format!("{v:?}");
+                    self.0 = text.starts_with("outbox for client") && text.ends_with("full");
+                }
+            }
+        }
+        let mut seen = IsBacklogFull(false);
+        event.record(&mut seen);
+        if seen.0 {
+            SDK_BACKLOG_FULL_REPORTS.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
 /// What the logger thread hands to the live thread.
 // Unboxed on purpose: the queue's slots are preallocated, a Box would allocate per record.
 #[allow(clippy::large_enum_variant)]
@@ -114,6 +200,7 @@ pub struct LiveTap {
     tx: SyncSender<Item>,
     dropped: Arc<AtomicU64>,
     offered: u64,
+    sdk_reports_at_start: u64,
 }
 
 impl LogTap for LiveTap {
@@ -138,7 +225,8 @@ impl LogTap for LiveTap {
 
     fn closing_note(&self) -> Option<(Level, String)> {
         let dropped = self.dropped.load(Ordering::Relaxed);
-        let level = if dropped > 0 {
+        let sdk = sdk_reports_since(self.sdk_reports_at_start);
+        let level = if dropped > 0 || sdk > 0 {
             Level::Warning
         } else {
             Level::Info
@@ -146,8 +234,10 @@ impl LogTap for LiveTap {
         Some((
             level,
             format!(
-                "live view: {dropped} of {} records dropped by its queue ({LIVE_QUEUE} records; \
-                 the Foxglove SDK does not report what it drops for a slow client)",
+                "live view: {dropped} of {} records dropped by its queue ({LIVE_QUEUE} records); \
+                 the Foxglove SDK reported a slow client's backlog ({CLIENT_BACKLOG} messages) \
+                 full {sdk} times, dropping its oldest (it reports at most once per 30 s and \
+                 does not count them)",
                 self.offered
             ),
         ))
@@ -161,6 +251,7 @@ pub struct Live {
     server: foxglove::WebSocketServerHandle,
     thread: Option<JoinHandle<()>>,
     dropped: Arc<AtomicU64>,
+    sdk_reports_at_start: u64,
     addr: SocketAddr,
 }
 
@@ -203,6 +294,7 @@ impl Live {
         let bound = SocketAddr::new(addr.ip(), server.port());
         let (tx, rx) = sync_channel(LIVE_QUEUE);
         let dropped = Arc::new(AtomicU64::new(0));
+        let sdk_reports_at_start = SDK_BACKLOG_FULL_REPORTS.load(Ordering::Relaxed);
         let thread = std::thread::Builder::new()
             .name("platformd-live".into())
             .spawn(move || serve(rx, channels, start_unix_ns, scene))
@@ -213,12 +305,14 @@ impl Live {
                 server,
                 thread: Some(thread),
                 dropped: dropped.clone(),
+                sdk_reports_at_start,
                 addr: bound,
             },
             LiveTap {
                 tx,
                 dropped,
                 offered: 0,
+                sdk_reports_at_start,
             },
         ))
     }
@@ -239,14 +333,29 @@ impl Live {
     }
 
     /// Waits for the live thread to send what it was given (its tap must be gone: the logger
-    /// finished), stops the server and returns the records dropped.
-    pub fn finish(mut self) -> u64 {
+    /// finished), stops the server and returns what was dropped.
+    pub fn finish(mut self) -> LiveDrops {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
-        let dropped = self.dropped();
-        self.server.stop().wait_blocking();
-        dropped
+        let mut drops = LiveDrops {
+            queue_dropped: self.dropped(),
+            sdk_backlog_full_reports: sdk_reports_since(self.sdk_reports_at_start),
+            close_abandoned: false,
+        };
+        // The SDK's shutdown waits for every connection's task, and the task of a client that
+        // stopped reading is blocked on its full socket for ever: wait a bounded time, then
+        // leave it (the process's exit closes the sockets).
+        let shutdown = self.server.stop();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let waiter = std::thread::Builder::new()
+            .name("platformd-live-stop".into())
+            .spawn(move || {
+                shutdown.wait_blocking();
+                let _ = tx.send(());
+            });
+        drops.close_abandoned = waiter.is_err() || rx.recv_timeout(SHUTDOWN_WAIT).is_err();
+        drops
     }
 }
 
@@ -361,6 +470,7 @@ mod tests {
             tx,
             dropped: dropped.clone(),
             offered: 0,
+            sdk_reports_at_start: 0,
         };
         let r = TickRecord::default();
         for _ in 0..10 {
@@ -373,6 +483,38 @@ mod tests {
         assert_eq!(level, Level::Warning);
         assert!(
             note.starts_with("live view: 6 of 10 records dropped"),
+            "{note}"
+        );
+    }
+
+    // The SDK's "outbox for client ... full" events are counted, other events are not; a tap
+    // counts only those since its live view started.
+    #[test]
+    fn the_sdks_backlog_full_reports_are_counted() {
+        use tracing_subscriber::prelude::*;
+        let subscriber = tracing_subscriber::registry()
+            .with(SdkBacklogReports.with_filter(SdkBacklogReports::filter()));
+        let start = SDK_BACKLOG_FULL_REPORTS.load(Ordering::Relaxed);
+        tracing::subscriber::with_default(subscriber, || {
+            let client = "127.0.0.1:4242";
+            tracing::info!(target: "foxglove::websocket::send_lossy", "outbox for client {client} full");
+            tracing::info!(target: "foxglove::websocket::server", "client {client} connected");
+            tracing::info!(target: "platformd", "outbox for client {client} full");
+            tracing::debug!(target: "foxglove::websocket", "outbox for client {client} full");
+            tracing::warn!(target: "foxglove::websocket", "outbox for client {client} full");
+        });
+        assert_eq!(sdk_reports_since(start), 2);
+        let (tx, _rx) = sync_channel(1);
+        let tap = LiveTap {
+            tx,
+            dropped: Arc::new(AtomicU64::new(0)),
+            offered: 3,
+            sdk_reports_at_start: start,
+        };
+        let (level, note) = tap.closing_note().expect("a note");
+        assert_eq!(level, Level::Warning);
+        assert!(
+            note.contains("backlog (4096 messages) full 2 times"),
             "{note}"
         );
     }

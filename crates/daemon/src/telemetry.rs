@@ -40,8 +40,8 @@ pub struct Summary {
     pub axes: PerAxis<AxisSummary>,
     /// Log records lost to a full queue.
     pub log_dropped: u64,
-    /// Records the live view dropped (its queue full); None: no live view.
-    pub live_dropped: Option<u64>,
+    /// What the live view dropped; None: no live view.
+    pub live_dropped: Option<crate::live::LiveDrops>,
     /// Retransmissions on the two links.
     pub retransmits: u64,
     /// The log file.
@@ -92,7 +92,7 @@ impl Summary {
             let _ = writeln!(s, "{line}");
         }
         if let Some(d) = self.live_dropped {
-            let _ = writeln!(s, "live view: {d} records dropped (live queue full)");
+            let _ = writeln!(s, "live view: {}", d.describe());
         }
         if let Some(p) = &self.log_path {
             let _ = writeln!(s, "log {}", p.display());
