@@ -25,6 +25,29 @@ fn missing_profile_file_exits_2_naming_it() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("configs/no-such.toml"));
 }
 
+// `--fast` with nothing to end it (no --duration-s, no campaign) would run and log for ever:
+// refused, exit 2, nothing written.
+#[test]
+fn fast_without_a_duration_is_refused() {
+    let dir = temp_dir("cli_fast_forever");
+    let logs = dir.join("logs");
+    let out = platformd(&[
+        "--profile",
+        "configs/storm.toml",
+        "--simulate",
+        "--fast",
+        "--log-dir",
+        logs.to_str().unwrap_or_default(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--fast needs --duration-s (or --campaign)"),
+        "{stderr}"
+    );
+    assert!(!logs.exists(), "nothing written");
+}
+
 #[test]
 fn fast_without_simulate_is_refused() {
     let out = platformd(&["--profile", "configs/storm.toml", "--fast"]);
@@ -86,6 +109,8 @@ fn a_run_that_cannot_fit_is_refused_with_exit_2_and_no_log() {
         profile.to_str().unwrap_or_default(),
         "--simulate",
         "--fast",
+        "--duration-s",
+        "10",
         "--log-dir",
         logs.to_str().unwrap_or_default(),
     ]);

@@ -273,6 +273,55 @@ fn user_output_has_no_debug_text() {
     );
 }
 
+// `--inject-fault` says its fault in the flag's words, and one the run ends before is not
+// silently dropped: the summary and the log's events say it never fired.
+#[test]
+fn an_injection_after_the_end_is_said_and_faults_read_plainly() {
+    let dir = temp_dir("papercuts_inject");
+    let logs = dir.join("logs");
+    let out = platformd(&[
+        "--profile",
+        "configs/calm.toml",
+        "--simulate",
+        "--fast",
+        "--no-home",
+        "--duration-s",
+        "4",
+        "--inject-fault",
+        "b:delay@2",
+        "--inject-fault",
+        "a:stall@500",
+        "--log-dir",
+        &s(&logs),
+    ]);
+    let text = stdout(&out);
+    assert!(out.status.success(), "{text}{}", stderr(&out));
+    let never = text
+        .lines()
+        .find(|l| l.contains("never fired"))
+        .unwrap_or_else(|| panic!("no word of the stall at 500 s: {text}"));
+    assert!(
+        never.starts_with("warning: --inject-fault stall into controller A at 500.0 s never fired")
+            && never.contains("the run ended at"),
+        "{never}"
+    );
+    let log = files_ending(&logs, ".mcap");
+    let log = crate::util::read_log(log.last().expect("a log"), false);
+    let events: Vec<String> = log
+        .topic(daemon::logformat::Topic::Events)
+        .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
+        .collect();
+    assert!(
+        events
+            .iter()
+            .any(|e| e == "injecting delay (the next 5 replies by 30 ms each) into controller B"),
+        "{events:#?}"
+    );
+    let never = never.trim_start_matches("warning: ");
+    assert!(events.iter().any(|e| e == never), "{events:#?}");
+    assert!(!events.iter().any(|e| looks_like_debug(e)), "{events:#?}");
+}
+
 // `plan ... | head` (a reader that stops early): no panic, no backtrace, exit 0.
 #[test]
 fn a_closed_pipe_ends_the_output_quietly() {

@@ -46,8 +46,8 @@ use crate::sim::Simulation;
 use crate::telemetry::{Summary, Telemetry};
 use anyhow::Context;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use stepper::clock::{Clock, ManualClock, SharedClock, SystemClock};
 use stepper::controller::Controller;
@@ -168,6 +168,24 @@ impl Injection {
             controller,
             fault,
         })
+    }
+
+    /// The fault in the words of `--inject-fault`: `stall`, `delay (the next 5 replies by 30
+    /// ms each)`, ...
+    pub fn describe_fault(&self) -> String {
+        use stepper::virtual_controller::Fault;
+        match self.fault {
+            Fault::Stall => "stall".into(),
+            Fault::Resume => "resume".into(),
+            Fault::HangUp => "hang-up".into(),
+            Fault::DeadSwitches => "dead-switch (the lower limit switches never trip)".into(),
+            Fault::DropReplies(n) => format!("drop (the next {n} replies)"),
+            Fault::CorruptReplies(n) => format!("corrupt (the next {n} replies)"),
+            Fault::DelayReplies { count, delay } => format!(
+                "delay (the next {count} replies by {} ms each)",
+                delay.as_millis()
+            ),
+        }
     }
 }
 
@@ -1160,29 +1178,66 @@ pub fn open_drivers(
     Ok(PerController([a, b]))
 }
 
+/// The injections that have not fired yet, and the last run time the hook saw.
+type PendingInjections = Arc<Mutex<(Vec<Injection>, Duration)>>;
+
 /// A tick hook that injects each fault of `inject` into its virtual controller once the run
-/// time reaches it, logging an event.
-fn injection_hook(sim: &Simulation, inject: &[Injection], log: &LogSender) -> Option<TickHook> {
+/// time reaches it, logging an event; and what is still pending, for the end of the run.
+fn injection_hook(
+    sim: &Simulation,
+    inject: &[Injection],
+    log: &LogSender,
+) -> Option<(TickHook, PendingInjections)> {
     if inject.is_empty() {
         return None;
     }
     let controllers = sim.controllers.clone();
-    let mut pending = inject.to_vec();
+    let pending: PendingInjections = Arc::new(Mutex::new((inject.to_vec(), Duration::ZERO)));
+    let shared = pending.clone();
     let log = log.clone();
-    Some(Box::new(move |deadline: Duration| {
-        pending.retain(|i| {
+    let hook: TickHook = Box::new(move |deadline: Duration| {
+        let mut guard = shared
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (left, last) = &mut *guard;
+        *last = deadline;
+        left.retain(|i| {
             if deadline < i.at {
                 return true;
             }
             log.event(
                 deadline.as_nanos() as u64,
                 Level::Warning,
-                format!("injecting {:?} into {}", i.fault, i.controller),
+                format!("injecting {} into {}", i.describe_fault(), i.controller),
             );
             controllers[i.controller].inject(i.fault);
             false
         });
-    }))
+    });
+    Some((hook, pending))
+}
+
+/// One warning line per injection that never fired (the run ended first), logged as events.
+fn unfired_injections(pending: &PendingInjections, log: &LogSender) -> Vec<String> {
+    let guard = pending
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let (left, last) = &*guard;
+    left.iter()
+        .map(|i| {
+            let text = format!(
+                "--inject-fault {} into {} at {:.1} s never fired: the run ended at {:.1} s of \
+                 run time",
+                i.describe_fault(),
+                i.controller,
+                i.at.as_secs_f64(),
+                last.as_secs_f64()
+            );
+            let line = format!("warning: {text}");
+            log.event(last.as_nanos() as u64, Level::Warning, text);
+            line
+        })
+        .collect()
 }
 
 /// Checks the command line's own values (exit 2, no file named).
@@ -1202,6 +1257,14 @@ pub fn check_options(opts: &RunOptions) -> Result<(), crate::input::CommandLineE
         && !(d.is_finite() && d >= 0.0)
     {
         return Err(E::new(format!("--duration-s must be >= 0 (got {d})")));
+    }
+    if opts.fast && opts.duration_s.is_none() && opts.campaign.is_none() {
+        // Nothing would end it: no operator watches a run on simulated time, and its log grows
+        // as fast as the machine can run ticks.
+        return Err(E::new(
+            "--fast needs --duration-s (or --campaign): a run on simulated time has no end of \
+             its own, and its log would grow as fast as the machine runs ticks",
+        ));
     }
     if opts.sim_terminal && !opts.simulate {
         return Err(E::new(
@@ -1398,9 +1461,10 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     let outputs = start_outputs(opts, &config, &setup, &plan, &log_dir, info, &flags)?;
     let sender = outputs.logger.sender().clone();
     log_start_events(&sender, &leftovers, &plan, program.as_ref(), &setup);
-    let hook = sim
+    let (hook, pending_injections) = sim
         .as_ref()
-        .and_then(|s| injection_hook(s, &opts.inject, &sender));
+        .and_then(|s| injection_hook(s, &opts.inject, &sender))
+        .unzip();
     let start = Start {
         setup,
         plan,
@@ -1410,7 +1474,10 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
         paths,
         clock,
     };
-    let summary = connect_and_run(opts, start, &sender, flags, &outputs, &config.realtime);
+    let mut summary = connect_and_run(opts, start, &sender, flags, &outputs, &config.realtime);
+    if let Some(p) = &pending_injections {
+        summary.rig.extend(unfired_injections(p, &sender));
+    }
     drop(sender);
     Ok(Outcome {
         summary: close(summary, outputs, sim),

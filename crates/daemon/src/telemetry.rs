@@ -46,7 +46,8 @@ pub struct Summary {
     pub retransmits: u64,
     /// The log file.
     pub log_path: Option<PathBuf>,
-    /// The campaign, feed, terminal and simulated terminal, a line each (empty without them).
+    /// The campaign, feed, terminal and simulated terminal, a line each (empty without them),
+    /// and a warning for each `--inject-fault` the run ended before.
     pub rig: Vec<String>,
     /// How the run ended.
     pub ending: Ending,
