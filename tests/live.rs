@@ -77,6 +77,16 @@ fn try_live_url(lines: &Receiver<String>, seen: &mut Vec<String>) -> Option<Stri
     None
 }
 
+/// The last event of the newest log in `logs` (where a log tap's closing note goes).
+fn last_event(logs: &std::path::Path) -> String {
+    let logs = files_ending(logs, ".mcap");
+    let log = read_log(logs.last().expect("a log"), false);
+    log.topic(Topic::Events)
+        .last()
+        .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
+        .expect("events")
+}
+
 fn connect(url: &str) -> WebSocket<TcpStream> {
     let mut req = url.into_client_request().expect("request");
     req.headers_mut().insert(
@@ -255,13 +265,7 @@ fn a_foxglove_client_subscribes_and_decodes_live_messages() {
         "{stdout}"
     );
     // The log's last event says the same, counted once the live view had every record.
-    let logs = files_ending(&dir.join("logs"), ".mcap");
-    let log = read_log(logs.last().expect("a log"), false);
-    let last = log
-        .topic(Topic::Events)
-        .last()
-        .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
-        .expect("events");
+    let last = last_event(&dir.join("logs"));
     assert!(
         last.starts_with("live view: ") && last.contains(" records dropped by its queue"),
         "{last}"
@@ -589,13 +593,7 @@ fn a_client_that_stops_reading_is_reported() {
         .unwrap_or_else(|| panic!("no live view line in the summary: {stdout}"));
     let in_summary = reports(line).unwrap_or_else(|| panic!("no count: {line}"));
     assert!(in_summary >= 1, "{line}");
-    let logs = files_ending(&dir.join("logs"), ".mcap");
-    let log = read_log(logs.last().expect("a log"), false);
-    let last = log
-        .topic(Topic::Events)
-        .last()
-        .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
-        .expect("events");
+    let last = last_event(&dir.join("logs"));
     assert!(last.starts_with("live view: "), "{last}");
     // The summary is made after the log's last event; the live thread may still have been
     // handing the SDK messages in between.
