@@ -77,6 +77,19 @@ fn try_live_url(lines: &Receiver<String>, seen: &mut Vec<String>) -> Option<Stri
     None
 }
 
+/// The Foxglove `subscribe` message for (subscription id, channel id) pairs.
+fn subscribe(pairs: impl IntoIterator<Item = (u64, u64)>) -> Ws {
+    let subs: Vec<Value> = pairs
+        .into_iter()
+        .map(|(id, channel)| serde_json::json!({"id": id, "channelId": channel}))
+        .collect();
+    Ws::Text(
+        serde_json::json!({"op": "subscribe", "subscriptions": subs})
+            .to_string()
+            .into(),
+    )
+}
+
 /// The last event of the newest log in `logs` (where a log tap's closing note goes).
 fn last_event(logs: &std::path::Path) -> String {
     let logs = files_ending(logs, ".mcap");
@@ -164,15 +177,8 @@ fn a_foxglove_client_subscribes_and_decodes_live_messages() {
         Topic::Scene,
         Topic::Events,
     ];
-    let subs: Vec<Value> = wanted
-        .iter()
-        .enumerate()
-        .map(|(i, t)| serde_json::json!({"id": i + 1, "channelId": channels[t.name()].0}))
-        .collect();
-    ws.send(Ws::Text(
-        serde_json::json!({"op": "subscribe", "subscriptions": subs})
-            .to_string()
-            .into(),
+    ws.send(subscribe(
+        (1..).zip(wanted.iter().map(|t| channels[t.name()].0)),
     ))
     .expect("subscribe");
 
@@ -338,19 +344,14 @@ fn jitter_run(dir: &std::path::Path, duration_s: f64, client: bool) -> (f64, f64
                         if v["op"] != "advertise" {
                             continue;
                         }
-                        let subs: Vec<Value> = v["channels"]
+                        let new: Vec<u64> = v["channels"]
                             .as_array()
                             .into_iter()
                             .flatten()
                             .filter_map(|c| c["id"].as_u64())
                             .filter(|id| subscribed.insert(*id))
-                            .map(|id| serde_json::json!({"id": id, "channelId": id}))
                             .collect();
-                        let _ = ws.send(Ws::Text(
-                            serde_json::json!({"op": "subscribe", "subscriptions": subs})
-                                .to_string()
-                                .into(),
-                        ));
+                        let _ = ws.send(subscribe(new.into_iter().map(|id| (id, id))));
                     }
                     Ok(Ws::Binary(_)) => received += 1,
                     Ok(_) => {}
@@ -556,17 +557,8 @@ fn a_client_that_stops_reading_is_reported() {
         }
     }
     assert_eq!(ids.len(), Topic::ALL.len(), "every topic advertised");
-    let subs: Vec<Value> = ids
-        .iter()
-        .enumerate()
-        .map(|(i, id)| serde_json::json!({"id": i + 1, "channelId": id}))
-        .collect();
-    ws.send(Ws::Text(
-        serde_json::json!({"op": "subscribe", "subscriptions": subs})
-            .to_string()
-            .into(),
-    ))
-    .expect("subscribe");
+    ws.send(subscribe((1..).zip(ids.iter().copied())))
+        .expect("subscribe");
     // From here on the client reads nothing until the run has ended, which it must (the SDK's
     // shutdown alone would wait for this client for ever).
     let pid = nix::unistd::Pid::from_raw(child.id() as i32);
