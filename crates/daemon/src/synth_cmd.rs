@@ -211,12 +211,35 @@ fn for_each_block(
     Ok(())
 }
 
-/// Appends `v` as the shortest decimal that parses back to the same f64 (Żmij, the successor
-/// of Ryū by the same author), without a trailing `.0` on whole numbers (`0`, `12`, `-3`;
-/// `1e-7`, `0.25`, `NaN`, `inf` as the formatter writes them).
-fn push_f64(text: &mut zmij::Buffer, v: f64, out: &mut Vec<u8>) {
+/// The text of `v` as the shortest decimal that parses back to the same f64 (Żmij, the
+/// successor of Ryū by the same author), without a trailing `.0` on whole numbers (`0`, `12`,
+/// `-3`; `1e-7`, `0.25`, `NaN`, `inf` as the formatter writes them).
+fn shortest(text: &mut zmij::Buffer, v: f64) -> &[u8] {
     let s = text.format(v);
-    out.extend_from_slice(s.strip_suffix(".0").unwrap_or(s).as_bytes());
+    s.strip_suffix(".0").unwrap_or(s).as_bytes()
+}
+
+/// Copies `src` to `dst[at..]` and returns the end. A number's text is 1-24 bytes: two
+/// overlapping fixed-size copies move it without a call to `memmove`, which took a tenth of
+/// `synth`'s CSV time when every field went through one.
+#[inline(always)]
+fn put_text(dst: &mut [u8], at: usize, src: &[u8]) -> usize {
+    let n = src.len();
+    let end = at + n;
+    if (16..=32).contains(&n) {
+        dst[at..at + 16].copy_from_slice(&src[..16]);
+        dst[end - 16..end].copy_from_slice(&src[n - 16..]);
+    } else if (8..16).contains(&n) {
+        dst[at..at + 8].copy_from_slice(&src[..8]);
+        dst[end - 8..end].copy_from_slice(&src[n - 8..]);
+    } else if n < 8 {
+        for (d, s) in dst[at..end].iter_mut().zip(src) {
+            *d = *s;
+        }
+    } else {
+        dst[at..end].copy_from_slice(src);
+    }
+    end
 }
 
 /// For each column, the first column that holds the same values bit for bit over the whole
@@ -237,34 +260,43 @@ fn duplicate_sources(block: &Block) -> [usize; COLUMN_COUNT] {
 /// round-trip f64, `-1.2345678901234567e-100`, has 24) and their separators.
 const LINE_MAX_BYTES: usize = COLUMN_COUNT * 25;
 
-/// Formats rows `range` of `block` as CSV lines into `out` (appended); a column whose `sources`
-/// entry names an earlier column copies that column's text.
+/// Formats rows `range` of `block` as CSV lines into the start of `out` and returns their
+/// length in bytes; a column whose `sources` entry names an earlier column copies that
+/// column's text. `out` is grown (zeroed) to the longest text the range can take and never
+/// shrunk, so a reused buffer is not cleared again; the bytes after the returned length are
+/// left over from earlier calls.
 fn format_rows(
     block: &Block,
     sources: &[usize; COLUMN_COUNT],
     range: std::ops::Range<usize>,
     out: &mut Vec<u8>,
-) {
+) -> usize {
     let mut text = zmij::Buffer::new();
     let mut spans = [(0usize, 0usize); COLUMN_COUNT];
     // The slices of the range, so that the row loop indexes within known lengths.
     let columns: [&[f64]; COLUMN_COUNT] = std::array::from_fn(|j| &block.columns[j][range.clone()]);
-    out.reserve(range.len() * LINE_MAX_BYTES / 2);
+    let need = range.len() * LINE_MAX_BYTES;
+    if out.len() < need {
+        out.resize(need, 0);
+    }
+    let out = &mut out[..need];
+    let mut at = 0;
     for m in 0..range.len() {
-        // One capacity check per line, so the pushes below never reallocate.
-        out.reserve(LINE_MAX_BYTES);
         for (j, (c, &source)) in columns.iter().zip(sources).enumerate() {
-            let start = out.len();
-            if source == j {
-                push_f64(&mut text, c[m], out);
+            let start = at;
+            at = if source == j {
+                put_text(out, at, shortest(&mut text, c[m]))
             } else {
                 let (a, b) = spans[source];
-                out.extend_from_within(a..b);
-            }
-            spans[j] = (start, out.len());
-            out.push(if j + 1 < COLUMN_COUNT { b',' } else { b'\n' });
+                let (done, rest) = out.split_at_mut(at);
+                at + put_text(rest, 0, &done[a..b])
+            };
+            spans[j] = (start, at);
+            out[at] = if j + 1 < COLUMN_COUNT { b',' } else { b'\n' };
+            at += 1;
         }
     }
+    at
 }
 
 /// Writes the CSV ([`HEADER`], then one row per sample) to `out` and flushes it, synthesising
@@ -278,7 +310,7 @@ pub fn write_csv(
     out: &mut dyn Write,
 ) -> anyhow::Result<()> {
     writeln!(out, "{HEADER}")?;
-    let mut buffers: Vec<Vec<u8>> = vec![Vec::new(); workers()];
+    let mut buffers: Vec<(Vec<u8>, usize)> = vec![(Vec::new(), 0); workers()];
     for_each_block(plan, duration_s, rate_hz, block_rows, |block| {
         let sources = duplicate_sources(block);
         let sources = &sources;
@@ -288,12 +320,19 @@ pub fn write_csv(
                 for (i, buf) in buffers.iter_mut().enumerate() {
                     let start = (m + i * CSV_SLICE).min(block.len());
                     let end = (start + CSV_SLICE).min(block.len());
-                    buf.clear();
-                    scope.spawn(move || format_rows(block, sources, start..end, buf));
+                    scope.spawn(move || {
+                        // The buffers' headers sit side by side in `buffers`: formatting into
+                        // them in place had both threads write one cache line per field (its
+                        // length), which cost as much as the formatting (false sharing). Each
+                        // thread works on its own moved-out Vec and puts it back.
+                        let mut text = std::mem::take(&mut buf.0);
+                        buf.1 = format_rows(block, sources, start..end, &mut text);
+                        buf.0 = text;
+                    });
                 }
             });
-            for buf in &buffers {
-                out.write_all(buf)?;
+            for (buf, len) in &buffers {
+                out.write_all(&buf[..*len])?;
             }
             m += CSV_SLICE * buffers.len();
         }
@@ -539,4 +578,73 @@ pub fn run(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn put_text_copies_every_length_exactly() {
+        let src: Vec<u8> = (1..=40).collect();
+        for n in 0..=40 {
+            let mut dst = [0u8; 64];
+            let end = put_text(&mut dst, 3, &src[..n]);
+            assert_eq!(end, 3 + n);
+            assert_eq!(&dst[3..end], &src[..n], "length {n}");
+            assert!(
+                dst[..3].iter().chain(&dst[end..]).all(|&b| b == 0),
+                "length {n}"
+            );
+        }
+    }
+
+    /// The row text against a plain join of each value's formatting, with duplicated columns,
+    /// whole numbers, the longest texts and non-finite values, in a reused buffer that holds
+    /// longer text from an earlier call.
+    #[test]
+    fn format_rows_writes_what_a_plain_join_writes() {
+        let values = [
+            0.0,
+            -0.0,
+            12.0,
+            -3.0,
+            0.25,
+            1e-7,
+            -1.2345678901234567e-100,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.1 + 0.2,
+        ];
+        let rows = 40;
+        let mut block = Block::default();
+        for (j, c) in block.columns.iter_mut().enumerate() {
+            *c = (0..rows)
+                .map(|m| values[(m * 7 + j * 3) % values.len()])
+                .collect();
+        }
+        block.columns[14] = block.columns[6].clone();
+        block.columns[18] = block.columns[14].clone();
+        let sources = duplicate_sources(&block);
+        assert_eq!((sources[14], sources[18]), (6, 6));
+        let mut out = vec![b'x'; 100_000];
+        for range in [0..rows, 5..9, 7..7] {
+            let len = format_rows(&block, &sources, range.clone(), &mut out);
+            let mut text = zmij::Buffer::new();
+            let want: String = range
+                .map(|m| {
+                    let fields: Vec<String> = block
+                        .columns
+                        .iter()
+                        .map(|c| String::from_utf8_lossy(shortest(&mut text, c[m])).into_owned())
+                        .collect();
+                    fields.join(",") + "\n"
+                })
+                .collect();
+            assert_eq!(String::from_utf8_lossy(&out[..len]), want);
+        }
+    }
 }
