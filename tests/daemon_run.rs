@@ -672,3 +672,142 @@ fn fast_run_with_a_tiny_log_queue_loses_nothing() {
         "{ev:?}"
     );
 }
+
+/// The command-feedback rms of each axis from a run summary, in the summary's display units.
+fn command_feedback_rms(stdout: &str) -> Vec<f64> {
+    AXES.iter()
+        .map(|axis| {
+            let line = stdout
+                .lines()
+                .find(|l| l.starts_with(axis) && l.contains("command-feedback rms"))
+                .unwrap_or_else(|| panic!("no summary line for {axis}: {stdout}"));
+            let after = line
+                .split("command-feedback rms ")
+                .nth(1)
+                .unwrap_or_default();
+            after
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or_else(|| panic!("no rms in: {line}"))
+        })
+        .collect()
+}
+
+/// Root mean square of `fb[n] - cmd[n - lag]` over the ticks where both exist, microsteps.
+fn lagged_rms(cmd: &[i64], fb: &[i64], lag: usize) -> f64 {
+    let d: Vec<f64> = (lag..fb.len().min(cmd.len()))
+        .map(|n| (fb[n] - cmd[n - lag]) as f64)
+        .collect();
+    (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt()
+}
+
+// `link.pipeline = true` (issue 14), in real time against the paced virtual controllers: the
+// run parks; in its log each tick's feedback (the ack to the previous tick's frame) lies near
+// the command of two ticks before, not of the previous tick as without pipelining; the summary's
+// command-feedback therefore stays as small as without pipelining; and an injected stall or
+// dropped reply ends exactly as it does without pipelining.
+#[test]
+fn a_pipelined_exchange_runs_parks_and_ends_faults_as_before() {
+    let dir = temp_dir("daemon_pipeline");
+    let plain = dir.join("plain.toml");
+    let piped = dir.join("pipeline.toml");
+    std::fs::write(&plain, "ramp_s = 1.0\n[link]\nfault_after = 25\n").expect("config");
+    std::fs::write(
+        &piped,
+        "ramp_s = 1.0\n[link]\nfault_after = 25\npipeline = true\n",
+    )
+    .expect("config");
+    let run_with = |config: &Path, name: &str, extra: &[&str]| {
+        let logs = dir.join(name);
+        let mut args = vec![
+            "--profile".to_owned(),
+            storm().to_string_lossy().into_owned(),
+            "--simulate".to_owned(),
+            "--no-home".to_owned(),
+            "--config".to_owned(),
+            config.to_string_lossy().into_owned(),
+            "--log-dir".to_owned(),
+            logs.to_string_lossy().into_owned(),
+        ];
+        args.extend(extra.iter().map(|s| (*s).to_owned()));
+        let out = Command::new(platformd_bin())
+            .args(&args)
+            .output()
+            .expect("runs");
+        (out, logs)
+    };
+    let platform = paper_platform();
+    for (config, name) in [(&plain, "plain"), (&piped, "piped")] {
+        let (out, logs) = run_with(config, name, &["--duration-s", "3"]);
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert_eq!(out.status.code(), Some(0), "{name}: {stdout}");
+        assert!(stdout.contains("parked at neutral"), "{name}: {stdout}");
+        let summary = command_feedback_rms(&stdout);
+        let log = read_log(&only_log(&logs), false);
+        let (mut to_previous, mut to_earlier, mut reported) = (0.0, 0.0, 0.0);
+        for (i, axis) in AXES.iter().enumerate() {
+            let usteps = |t: Topic| -> Vec<i64> {
+                log.topic(t)
+                    .map(|m| m.json[*axis]["usteps"].as_i64().expect("usteps"))
+                    .collect()
+            };
+            let (cmd, fb) = (
+                usteps(Topic::PlatformCommand),
+                usteps(Topic::PlatformFeedback),
+            );
+            to_previous += lagged_rms(&cmd, &fb, 1);
+            to_earlier += lagged_rms(&cmd, &fb, 2);
+            // The summary is in mm or deg.
+            let display = if i < 2 {
+                1e3
+            } else {
+                180.0 / std::f64::consts::PI
+            };
+            let res = platform[i]
+                .validate()
+                .expect("paper axis")
+                .resolution_m_or_rad();
+            reported += summary[i] / display / res;
+        }
+        // An ack reports where the axes were when its frame arrived, a few milliseconds into a
+        // 20 ms tick: close to the command before that frame, a tick of motion from the next.
+        let (answered, other) = if name == "plain" {
+            (to_previous, to_earlier)
+        } else {
+            (to_earlier, to_previous)
+        };
+        assert!(
+            answered < 0.5 * other,
+            "{name}: {answered} against {other} microsteps"
+        );
+        // The summary compares each ack with the command it answers, not one tick off.
+        assert!(
+            reported < 0.5 * other,
+            "{name}: summary {reported} against {other} microsteps"
+        );
+    }
+    // The fault runs keep the default fault_after (3 ticks), as a lab's config would.
+    let (plain, piped) = (dir.join("plain-fast.toml"), dir.join("pipeline-fast.toml"));
+    std::fs::write(&plain, "[link]\n").expect("config");
+    std::fs::write(&piped, "[link]\npipeline = true\n").expect("config");
+    for fault in ["a:stall@2", "b:drop@2"] {
+        let ended = |config: &Path, name: &str| {
+            let args = ["--fast", "--duration-s", "6", "--inject-fault", fault];
+            let (out, _) = run_with(
+                config,
+                &format!("{name}-{}", fault.replace([':', '@'], "_")),
+                &args,
+            );
+            let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+            let line = stdout
+                .lines()
+                .find(|l| l.starts_with("run ended"))
+                .unwrap_or_else(|| panic!("{fault}: no ending in {stdout}"))
+                .to_owned();
+            (out.status.code(), line)
+        };
+        let (want, got) = (ended(&plain, "plain"), ended(&piped, "piped"));
+        assert_eq!(got, want, "{fault}: pipelined against unpipelined");
+    }
+}

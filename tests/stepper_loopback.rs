@@ -506,3 +506,108 @@ fn frame_timing_jitter_does_not_ratchet_into_lag() {
     }
     assert!(worst <= 1, "lag reached {worst} microsteps");
 }
+
+/// Pipelined ticks (issue 14) over the pty: each `send_tick` first reads the answer to the
+/// previous frame, so `finish_tick` returns it without waiting: Pending after the first frame,
+/// then the ack to frame k-1, which reports where frame k-2 sent the axes. A stop with a frame
+/// in flight is confirmed and the frame's late ack discarded as stale; a stalled controller
+/// still becomes a fault within `fault_after` ticks, and an emergency stop then gets through.
+#[test]
+fn pipelined_ticks_answer_a_tick_late_and_still_fault_on_a_stall() {
+    use stepper::driver::{Driver, DriverError, NativeDriver, TickReply};
+    let mut r = rig();
+    handshake(&mut r);
+    let Rig { ctl, vc, clock, .. } = r;
+    let mut d = NativeDriver::new(ctl).pipelined(true);
+    let start = vc.snapshot().axes.map(|a| a.counter_usteps);
+    let target = |k: i64| start.map(|s| s + 10 * k);
+    let frame = |k: i64| {
+        target(k).map(|t| AxisMove {
+            target_usteps: i32::try_from(t).expect("fits"),
+            // 10 microsteps in a 20 ms tick need 500 per second.
+            rate_usteps_per_s: 1000,
+        })
+    };
+    let moves_before = vc.snapshot().stats.moves;
+    let wait_for_moves = |n: u64| {
+        let until = std::time::Instant::now() + Duration::from_secs(5);
+        while vc.snapshot().stats.moves < n {
+            assert!(std::time::Instant::now() < until, "frame {n} not served");
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    };
+    for k in 1..=40i64 {
+        d.send_tick(frame(k)).expect("send");
+        let reply = d.finish_tick().expect("finish");
+        if k == 1 {
+            assert_eq!(reply, TickReply::Pending);
+        } else {
+            let TickReply::Feedback(fb) = reply else {
+                panic!("tick {k}: {reply:?}");
+            };
+            assert_eq!(
+                fb.positions_usteps.map(i64::from),
+                target(k - 2),
+                "tick {k}: the ack to frame {} reports frame {}'s target",
+                k - 1,
+                k - 2
+            );
+        }
+        // The controller takes frame k at this tick's time, then the tick passes.
+        wait_for_moves(moves_before + k as u64);
+        clock.advance(TICK);
+    }
+    assert_eq!(d.controller().stats().stale_replies, 0);
+    // A stop with frame 41 in flight: confirmed; the frame's ack comes in late and is dropped.
+    d.send_tick(frame(41)).expect("send");
+    d.stop().expect("stop confirmed");
+    assert!(
+        d.controller().stats().stale_replies >= 1,
+        "{:?}",
+        d.controller().stats()
+    );
+    assert_eq!(
+        d.finish_tick().expect("nothing in flight"),
+        TickReply::Pending
+    );
+
+    d.controller_mut().set_config(LinkConfig {
+        reply_timeout: Duration::from_millis(10),
+        retries: 1,
+        fault_after: 3,
+    });
+    d.send_tick(frame(41)).expect("send");
+    vc.inject(Fault::Stall);
+    let mut outcome = Vec::new();
+    for k in 42..=46i64 {
+        match d.send_tick(frame(k)) {
+            Ok(()) => outcome.push(d.finish_tick().expect("finish")),
+            Err(e) => {
+                assert!(
+                    matches!(e, DriverError::Native(ControllerError::Fault { .. })),
+                    "{e:?}"
+                );
+                break;
+            }
+        }
+    }
+    // Frame 41 was answered before the stall took hold or not; the frames after it were not,
+    // and the third failed call in a row is the fault.
+    assert!(
+        outcome.len() <= 3
+            && outcome
+                .iter()
+                .skip(1)
+                .all(|r| matches!(r, TickReply::Missed { attempts: 2 })),
+        "{outcome:?}"
+    );
+    assert_eq!(d.controller().state(), LinkState::Faulted);
+    vc.inject(Fault::Resume);
+    stepper::driver::estop_until_confirmed(&mut d, Duration::from_secs(3))
+        .expect("the emergency stop gets through once the controller is back");
+    let snap = vc.snapshot();
+    assert!(
+        snap.axes.iter().all(|a| a.status.has(AxisStatus::ESTOP)),
+        "{snap:?}"
+    );
+}

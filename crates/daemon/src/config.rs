@@ -174,6 +174,7 @@ struct RawGrbl {
 struct RawLink {
     retries: Option<Spanned<i64>>,
     fault_after: Option<Spanned<i64>>,
+    pipeline: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -221,6 +222,9 @@ pub struct Config {
     pub retries: u32,
     /// Failed ticks in a row that make a link fault.
     pub fault_after: u32,
+    /// `link.pipeline`: native controllers' answers are read at the next tick (off by default;
+    /// [`stepper::driver::NativeDriver::pipelined`]).
+    pub pipeline: bool,
     /// Log directory (None: `$STATE_DIRECTORY`, else `./logs`).
     pub log_dir: Option<PathBuf>,
     /// Capacity of the tick-to-logger queue, ticks.
@@ -269,6 +273,7 @@ impl Config {
             ],
             retries: 2,
             fault_after: 3,
+            pipeline: false,
             log_dir: None,
             queue_ticks: 4096,
             realtime: crate::realtime::RealtimeConfig::default(),
@@ -580,6 +585,7 @@ impl Config {
         if let Some(l) = &raw.link {
             c.retries = int_in(&l.retries, "link.retries", c.retries, 0, 10)?;
             c.fault_after = int_in(&l.fault_after, "link.fault_after", c.fault_after, 1, 1000)?;
+            c.pipeline = l.pipeline.unwrap_or(c.pipeline);
         }
         if let Some(l) = &raw.log {
             c.log_dir = l.dir.as_ref().map(PathBuf::from);
@@ -761,6 +767,12 @@ mod tests {
         assert_eq!(swing.transmission, Transmission::Gear { ratio: 720.0 });
         assert_eq!(rotary.microstep_division.get(), 125);
         assert_eq!(c.fault_after, 100);
+        assert!(c.pipeline);
+        assert!(!Config::builtin().pipeline);
+        let e = parse("[link]\npipeline = 1\n")
+            .expect_err("not a boolean")
+            .to_string();
+        assert!(e.contains("pipeline") && e.contains('2'), "{e}");
         let c = parse("[axes.swing]\nmax_speed_deg_s = 4\ntravel_min_deg = -10\n[axes.lift]\nneutral_mm = 30\n").expect("ok");
         assert!((c.platform.axes[2].max_speed_m_or_rad_per_s - 4f64.to_radians()).abs() < 1e-15);
         assert!((c.platform.axes[2].travel_min_m_or_rad + 10f64.to_radians()).abs() < 1e-15);

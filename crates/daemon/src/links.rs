@@ -72,7 +72,8 @@ impl<D: Driver> Links<D> {
         Ok(positions)
     }
 
-    /// One tick: both frames out, then both answers in. Allocation-free.
+    /// One tick: both frames out, then both answers in (with pipelined drivers, the answers to
+    /// the previous tick's frames, read as the new ones are sent). Allocation-free.
     pub fn exchange(
         &mut self,
         moves: &PerAxis<AxisMove>,

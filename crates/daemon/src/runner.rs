@@ -992,8 +992,8 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                             return Err(Abort::LimitSwitch(a, status));
                         }
                         let axis = &self.setup.axes[a];
-                        let rec = self.tel.record.axes[a.index()];
-                        self.tel.feedback(a, rec.command_position, axis.from_usteps(usteps));
+                        let pipelined = self.setup.links[c].pipeline;
+                        self.tel.feedback(a, axis.from_usteps(usteps), pipelined);
                         let rec = &mut self.tel.record.axes[a.index()];
                         rec.feedback_usteps = usteps;
                         rec.feedback_position = axis.from_usteps(usteps);
@@ -1168,7 +1168,8 @@ pub fn open_drivers(
         };
         drivers.push(Box::new(
             NativeDriver::new(Controller::with_clock(t, l.link, clock.clone()))
-                .expecting_name(name),
+                .expecting_name(name)
+                .pipelined(l.pipeline),
         ));
     }
     let [a, b]: [Box<dyn Driver + Send>; 2] = match drivers.try_into() {

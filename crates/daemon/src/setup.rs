@@ -32,6 +32,9 @@ pub struct LinkSetup {
     pub identity: Option<String>,
     /// GRBL's settings (with `driver = "grbl"`).
     pub grbl: GrblConfig,
+    /// Each tick's answer is read at the next tick (`link.pipeline`; native controllers only:
+    /// GRBL's driver never waits within a tick).
+    pub pipeline: bool,
 }
 
 /// The platform config, validated: what a run needs, built once.
@@ -124,6 +127,7 @@ impl Setup {
                 driver: port.driver,
                 identity: port.identity.clone(),
                 grbl: port.grbl.clone(),
+                pipeline: config.pipeline && port.driver == DriverKind::Native,
             });
         }
         let homing = crate::homing::Homing::derive(&config.homing, &axes);

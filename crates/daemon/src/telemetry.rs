@@ -118,6 +118,9 @@ pub struct Telemetry {
     /// Per-axis accumulators.
     pub axes: PerAxis<AxisSummary>,
     limiting: PerAxis<bool>,
+    /// Command of the tick before the previous one, m or rad: what a pipelined answer (to the
+    /// previous tick's frame) is compared with.
+    earlier_command: PerAxis<f64>,
     /// The tick's record, filled as the tick goes.
     pub record: TickRecord,
 }
@@ -132,6 +135,7 @@ impl Default for Telemetry {
             sea_t_s: 0.0,
             axes: PerAxis::default(),
             limiting: PerAxis::default(),
+            earlier_command: PerAxis::default(),
             record: TickRecord::default(),
         }
     }
@@ -220,6 +224,7 @@ impl Telemetry {
             rec.target_position = targets[a].position;
             rec.target_velocity = targets[a].velocity;
             rec.command_usteps = out.position_usteps;
+            self.earlier_command[a] = rec.command_position;
             rec.command_position = to_si(a, out.position_usteps);
             rec.step_rate_usteps_per_s = out.step_rate_usteps_per_s;
             rec.limiting = out.limits.any();
@@ -246,13 +251,20 @@ impl Telemetry {
         episode
     }
 
-    /// A fresh position of `axis` arrived; `previous_command_si` is where the previous tick sent
-    /// it (the ack reports where the axis is when the new frame arrives).
-    pub fn feedback(&mut self, axis: AxisId, previous_command_si: f64, feedback_si: f64) {
-        if self.ticks > 0 {
+    /// A fresh position of `axis` arrived, m or rad, before this tick's command is stored. An
+    /// ack reports where the axis is when its frame arrives, about where the tick before that
+    /// frame's sent it: the previous tick's command for an answer to this tick's frame, the
+    /// one before for a pipelined answer (to the previous tick's frame, `pipelined`).
+    pub fn feedback(&mut self, axis: AxisId, feedback_si: f64, pipelined: bool) {
+        let (ticks_back, command) = if pipelined {
+            (2, self.earlier_command[axis])
+        } else {
+            (1, self.record.axes[axis.index()].command_position)
+        };
+        if self.ticks >= ticks_back {
             self.axes[axis]
                 .command_minus_feedback
-                .add(previous_command_si - feedback_si);
+                .add(command - feedback_si);
         }
     }
 

@@ -43,8 +43,9 @@ impl DriverKind {
 /// What one tick's exchange brought back.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TickReply {
-    /// Fresh positions and status (native: the ack of this tick's frame; GRBL: the latest
-    /// status report, converted to microsteps).
+    /// Fresh positions and status (native: the ack of this tick's frame, or of the previous
+    /// tick's when [pipelined](NativeDriver::pipelined); GRBL: the latest status report,
+    /// converted to microsteps).
     Feedback(Feedback),
     /// The controller did not answer this tick's frame after all retries; the next frame
     /// carries absolute targets, so the run may go on with the last feedback. A run of these
@@ -199,6 +200,10 @@ pub struct NativeDriver<T: Transport> {
     controller: Controller<T>,
     sent: Option<crate::controller::PendingCall>,
     expected_name: Option<String>,
+    /// Read each tick's answer at the next tick's [`Driver::send_tick`] ([`NativeDriver::pipelined`]).
+    pipelined: bool,
+    /// Pipelined: the answer to the frame before the last, read by the last `send_tick`.
+    previous: TickReply,
 }
 
 impl<T: Transport> NativeDriver<T> {
@@ -208,7 +213,42 @@ impl<T: Transport> NativeDriver<T> {
             controller,
             sent: None,
             expected_name: None,
+            pipelined: false,
+            previous: TickReply::Pending,
         }
+    }
+
+    /// Pipelined ticks: [`Driver::send_tick`] first reads the answer to the previous tick's
+    /// frame (which has had the whole tick to arrive, so it normally waits in the port's
+    /// buffer), then sends the new frame; [`Driver::finish_tick`] returns that answer without
+    /// waiting. The tick then never waits on the round trip, at the price of feedback one
+    /// tick older (the answer to frame n-1 reports where the axes were when it arrived, about
+    /// the target of frame n-2) and a limit switch seen a tick later. A missing answer is still
+    /// retransmitted, counted and turned into a fault as in the unpipelined exchange. Every
+    /// other call drops the frame in flight (its late answer is discarded as stale).
+    pub fn pipelined(mut self, on: bool) -> Self {
+        self.pipelined = on;
+        self
+    }
+
+    /// The answer to the frame in flight, waiting for it and retransmitting as configured;
+    /// [`TickReply::Pending`] when none is in flight.
+    fn collect(&mut self) -> Result<TickReply, DriverError> {
+        let Some(sent) = self.sent.take() else {
+            return Ok(TickReply::Pending);
+        };
+        match self.controller.finish_move(&sent) {
+            Ok(fb) => Ok(TickReply::Feedback(fb)),
+            Err(ControllerError::NoReply { attempts }) => Ok(TickReply::Missed { attempts }),
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// Forgets the frame in flight before a call that is not a tick: the controller numbers
+    /// its answers, so the late answer is read and discarded as stale.
+    fn drop_in_flight(&mut self) {
+        self.sent = None;
+        self.previous = TickReply::Pending;
     }
 
     /// Refuse a controller whose `ID` reports another name than `name` (ports swapped, the
@@ -264,6 +304,7 @@ impl<T: Transport> Driver for NativeDriver<T> {
     }
 
     fn connect(&mut self, axes: [&Axis; 2]) -> Result<Feedback, DriverError> {
+        self.drop_in_flight();
         let id = self.controller.identify()?;
         self.check_identity(&id)?;
         for slot in AxisSlot::BOTH {
@@ -274,30 +315,32 @@ impl<T: Transport> Driver for NativeDriver<T> {
     }
 
     fn send_tick(&mut self, moves: [AxisMove; 2]) -> Result<(), DriverError> {
+        if self.pipelined {
+            self.previous = self.collect()?;
+        }
         self.sent = Some(self.controller.send_move(moves)?);
         Ok(())
     }
 
     fn finish_tick(&mut self) -> Result<TickReply, DriverError> {
-        let Some(sent) = self.sent.take() else {
-            return Ok(TickReply::Pending);
-        };
-        match self.controller.finish_move(&sent) {
-            Ok(fb) => Ok(TickReply::Feedback(fb)),
-            Err(ControllerError::NoReply { attempts }) => Ok(TickReply::Missed { attempts }),
-            Err(e) => Err(e.into()),
+        if self.pipelined {
+            return Ok(std::mem::replace(&mut self.previous, TickReply::Pending));
         }
+        self.collect()
     }
 
     fn query(&mut self) -> Result<Feedback, DriverError> {
+        self.drop_in_flight();
         Ok(self.controller.query()?)
     }
 
     fn stop(&mut self) -> Result<(), DriverError> {
+        self.drop_in_flight();
         Ok(self.controller.stop()?)
     }
 
     fn estop(&mut self) -> Result<(), DriverError> {
+        self.drop_in_flight();
         // A faulted link refuses calls; an emergency stop must still go out.
         if self.controller.state() == LinkState::Faulted {
             self.controller.clear_fault();
@@ -306,10 +349,12 @@ impl<T: Transport> Driver for NativeDriver<T> {
     }
 
     fn disable(&mut self) -> Result<(), DriverError> {
+        self.drop_in_flight();
         Ok(self.controller.enable(false)?)
     }
 
     fn home(&mut self, slot: AxisSlot, rate_usteps_per_s: u32) -> Result<(), DriverError> {
+        self.drop_in_flight();
         Ok(self.controller.home(slot, rate_usteps_per_s)?)
     }
 
