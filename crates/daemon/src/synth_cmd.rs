@@ -220,8 +220,7 @@ fn shortest(text: &mut zmij::Buffer, v: f64) -> &[u8] {
 }
 
 /// Copies `src` to `dst[at..]` and returns the end. A number's text is 1-24 bytes: two
-/// overlapping fixed-size copies move it without a call to `memmove`, which took a tenth of
-/// `synth`'s CSV time when every field went through one.
+/// overlapping fixed-size copies move it without a call to `memmove` per field.
 #[inline(always)]
 fn put_text(dst: &mut [u8], at: usize, src: &[u8]) -> usize {
     let n = src.len();
