@@ -731,11 +731,8 @@ fn a_pipelined_exchange_runs_parks_and_ends_faults_as_before() {
             logs.to_string_lossy().into_owned(),
         ];
         args.extend(extra.iter().map(|s| (*s).to_owned()));
-        let out = Command::new(platformd_bin())
-            .args(&args)
-            .output()
-            .expect("runs");
-        (out, logs)
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        (run(&args), logs)
     };
     let platform = paper_platform();
     for (config, name) in [(&plain, "plain"), (&piped, "piped")] {
