@@ -6,7 +6,9 @@
     positions, Y_j(t) = sum_k c_jk cos(w_k t + phi_jk) = cos(w t) @ A - sin(w t) @ B with
     A = c cos phi, B = c sin phi, blocks of --numpy-block samples), computed in this process;
   - `platformd synth --format parquet --out DIR/synth.parquet` (all 19 columns);
-  - `platformd synth` (CSV) to /dev/null through a pipe-less redirect;
+  - `platformd synth` (CSV) to /dev/null through a pipe-less redirect, or with --csv-out FILE
+    to that file (`--out FILE`, removed after each run: a tmpfs path times the kernel's copy
+    of the text without a disk);
   - with --baseline-bin, the same CSV command of an older binary.
 Prints per-run wall and CPU times (user + system over all threads: steadier than wall time on
 a shared machine), min/median/max of each and of the per-run ratios, the load average
@@ -110,13 +112,14 @@ def synth(args):
     common = ["synth", "--profile", args.profile, "--duration-s", str(args.duration_s),
               "--rate-hz", str(args.rate_hz)]
     pq_path = os.path.join(args.out_dir, "synth.parquet")
+    csv_out = ["--out", args.csv_out] if args.csv_out else []
     jobs = {
         "numpy": None,
         "parquet": [args.platformd] + common + ["--format", "parquet", "--out", pq_path],
-        "csv": [args.platformd] + common,
+        "csv": [args.platformd] + common + csv_out,
     }
     if args.baseline_bin:
-        jobs["baseline_csv"] = [args.baseline_bin] + common
+        jobs["baseline_csv"] = [args.baseline_bin] + common + csv_out
     names = list(jobs)
     runs = []
     for r in range(args.runs):
@@ -130,6 +133,8 @@ def synth(args):
                 times[name], cpu[name] = time.perf_counter() - t, time.process_time() - c
             else:
                 times[name], cpu[name] = timed(jobs[name])
+                if args.csv_out and name.endswith("csv"):
+                    os.remove(args.csv_out)
         load_after = os.getloadavg()
         runs.append({"order": order, "s": times, "cpu_s": cpu, "load_before": load_before,
                      "load_after": load_after})
@@ -148,6 +153,7 @@ def synth(args):
     loads = [x["load_before"][0] for x in runs] + [x["load_after"][0] for x in runs]
     print(f"\n{datetime.datetime.now().isoformat(timespec='seconds')}  {args.profile}, "
           f"{samples} samples at {args.rate_hz} Hz, N = {omega.size}, {args.runs} runs, "
+          f"CSV to {args.csv_out or '/dev/null'}, "
           f"1-min load average {min(loads):.2f}-{max(loads):.2f}")
     print("wall time, s (min / median / max) | cpu time (user + sys), s:")
     for name in names:
@@ -205,6 +211,7 @@ def main():
     s.add_argument("--runs", type=int, default=3)
     s.add_argument("--numpy-block", type=int, default=4096)
     s.add_argument("--out-dir", default="/tmp/synth-bench")
+    s.add_argument("--csv-out", help="write the CSV jobs to this file instead of /dev/null")
     s.add_argument("--json")
     t = sub.add_parser("tick")
     t.add_argument("--bins", type=int, default=256)

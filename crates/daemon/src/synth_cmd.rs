@@ -106,34 +106,51 @@ pub fn compute_block(
     len: usize,
     block: &mut Block,
 ) -> anyhow::Result<()> {
-    let synth = wave::synthesize(&plan.components, first as f64 / rate_hz, rate_hz, len);
     block.first = first;
     let (t, rest) = block.columns.split_at_mut(1);
     t[0].clear();
     t[0].extend((first..first + len).map(|n| n as f64 / rate_hz));
-    // Columns 1..8: the wave and the six DOFs.
-    for (dst, src) in rest.iter_mut().zip(synth.series) {
-        *dst = src;
-    }
+    // Columns 1..8: the wave and the six DOFs, into the block's own vectors (reused from the
+    // block before, so not zeroed or faulted in again).
+    let series: &mut [Vec<f64>; wave::SERIES] = (&mut rest[..wave::SERIES])
+        .try_into()
+        .context("the block has a column per synthesised series")?;
+    wave::synthesize_into(
+        &plan.components,
+        first as f64 / rate_hz,
+        rate_hz,
+        len,
+        series,
+    );
     let (head, mapped) = block.columns.split_at_mut(8);
     let dofs = &head[2..8];
     for c in mapped.iter_mut() {
         // Every row is overwritten below: only a longer block needs new (zeroed) rows.
         c.resize(len, 0.0);
     }
-    let chunk = len.div_ceil(workers()).max(1);
-    let mut parts: Vec<std::slice::ChunksMut<'_, f64>> =
-        mapped.iter_mut().map(|c| c.chunks_mut(chunk)).collect();
+    // Rows are mapped in runs of MAP_RUN that the workers take in turn, so that no core idles
+    // while another finishes its share.
+    let mut columns: Vec<std::slice::ChunksMut<'_, f64>> =
+        mapped.iter_mut().map(|c| c.chunks_mut(MAP_RUN)).collect();
+    let mut runs = Vec::new();
+    for start in (0..len).step_by(MAP_RUN) {
+        let out: Vec<&mut [f64]> = columns.iter_mut().filter_map(Iterator::next).collect();
+        runs.push((start, out));
+    }
+    let runs = std::sync::Mutex::new(runs.into_iter());
     let results: Vec<anyhow::Result<()>> = std::thread::scope(|scope| {
-        let mut handles = Vec::new();
-        for part in 0.. {
-            let out: Vec<&mut [f64]> = parts.iter_mut().filter_map(Iterator::next).collect();
-            if out.len() < mapped_len() {
-                break;
-            }
-            let start = part * chunk;
-            handles.push(scope.spawn(move || map_rows(plan, dofs, start, out)));
-        }
+        let handles: Vec<_> = (0..workers())
+            .map(|_| {
+                let runs = &runs;
+                scope.spawn(move || {
+                    // A poisoned lock means another worker panicked: stop, its join reports it.
+                    while let Some((start, out)) = runs.lock().ok().and_then(|mut r| r.next()) {
+                        map_rows(plan, dofs, start, out)?;
+                    }
+                    Ok(())
+                })
+            })
+            .collect();
         handles
             .into_iter()
             .map(|h| {
@@ -145,10 +162,8 @@ pub fn compute_block(
     results.into_iter().collect()
 }
 
-/// Columns filled by the kinematics: x_l .. rotary.
-const fn mapped_len() -> usize {
-    COLUMN_COUNT - 8
-}
+/// Rows a kinematics worker maps at a time.
+const MAP_RUN: usize = 1 << 14;
 
 /// Maps rows `start ..` of the DOF columns through the kinematics into `out` (11 columns).
 fn map_rows(
@@ -216,7 +231,15 @@ fn for_each_block(
 /// `-3`; `1e-7`, `0.25`, `NaN`, `inf` as the formatter writes them).
 fn shortest(text: &mut zmij::Buffer, v: f64) -> &[u8] {
     let s = text.format(v);
-    s.strip_suffix(".0").unwrap_or(s).as_bytes()
+    // Only a whole number below 1e16 can end in ".0" (larger ones are written with an
+    // exponent): testing the value first spares the load of the text just written, which
+    // stalls on store-to-load forwarding, on every other field. The casts are exact there
+    // and inline (`fract` is a call to libm's `trunc` on this target).
+    if v == (v as i64) as f64 {
+        s.strip_suffix(".0").unwrap_or(s).as_bytes()
+    } else {
+        s.as_bytes()
+    }
 }
 
 /// Copies `src` to `dst[at..]` and returns the end. A number's text is 1-24 bytes: two
@@ -239,6 +262,79 @@ fn put_text(dst: &mut [u8], at: usize, src: &[u8]) -> usize {
         dst[at..end].copy_from_slice(src);
     }
     end
+}
+
+/// The text of t_n = n / R from integers, for rates R (Hz) that divide a power of ten:
+/// n / R = d / 10^k with d = n (10^k / R). `n as f64 / R` is the f64 nearest d / 10^k, and a
+/// decimal of at most 15 significant digits is the only one of its length or shorter that
+/// rounds to that f64 (15 digits survive a round trip through f64), so for d < 10^15 the
+/// shortest round-trip text is d / 10^k itself with trailing zeros dropped: what
+/// [`shortest`] writes, without its cost (tested against it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct DecimalTime {
+    /// 10^k / R.
+    scale: u64,
+    /// Digits after the decimal point at most, k (0-5).
+    k: u32,
+}
+
+/// Largest d written by [`DecimalTime`]: 15 significant digits.
+const DECIMAL_TIME_MAX: u64 = 999_999_999_999_999;
+
+impl DecimalTime {
+    /// The smallest k with 10^k / R whole, for whole rates of 1 Hz to 100 kHz (so every t_n
+    /// from 1 / R up is at least 1e-5, which the formatter writes without an exponent).
+    fn for_rate(rate_hz: f64) -> Option<Self> {
+        if rate_hz.fract() != 0.0 || !(1.0..=100_000.0).contains(&rate_hz) {
+            return None;
+        }
+        let rate = rate_hz as u64;
+        (0..=5)
+            .map(|k| (10u64.pow(k), k))
+            .find(|(p, _)| p % rate == 0)
+            .map(|(p, k)| Self { scale: p / rate, k })
+    }
+
+    /// Writes the text of t_n into the start of `out` and returns its length, or `None` when
+    /// d has more than 15 digits.
+    fn write(self, n: usize, out: &mut [u8; 24]) -> Option<usize> {
+        let d = (n as u64).checked_mul(self.scale)?;
+        if d > DECIMAL_TIME_MAX {
+            return None;
+        }
+        let unit = 10u64.pow(self.k);
+        let (whole, mut frac) = (d / unit, d % unit);
+        // The whole part, most significant digit first.
+        let mut digits = [0u8; 20];
+        let mut count = 0;
+        let mut w = whole;
+        loop {
+            digits[count] = b'0' + (w % 10) as u8;
+            count += 1;
+            w /= 10;
+            if w == 0 {
+                break;
+            }
+        }
+        for (o, d) in out.iter_mut().zip(digits[..count].iter().rev()) {
+            *o = *d;
+        }
+        let mut len = count;
+        if frac != 0 {
+            let mut places = self.k as usize;
+            while frac % 10 == 0 {
+                frac /= 10;
+                places -= 1;
+            }
+            out[len] = b'.';
+            for i in (0..places).rev() {
+                out[len + 1 + i] = b'0' + (frac % 10) as u8;
+                frac /= 10;
+            }
+            len += 1 + places;
+        }
+        Some(len)
+    }
 }
 
 /// For each column, the first column that holds the same values bit for bit over the whole
@@ -267,11 +363,14 @@ const LINE_MAX_BYTES: usize = COLUMN_COUNT * 25;
 fn format_rows(
     block: &Block,
     sources: &[usize; COLUMN_COUNT],
+    time: Option<DecimalTime>,
     range: std::ops::Range<usize>,
     out: &mut Vec<u8>,
 ) -> usize {
-    let mut text = zmij::Buffer::new();
-    let mut spans = [(0usize, 0usize); COLUMN_COUNT];
+    // One formatter buffer per column: a row's fields are all formatted before any is copied
+    // out, so the copy reads text whose stores have left the store buffer (copying each
+    // field straight after zmij wrote it stalled on store-to-load forwarding).
+    let mut texts: [zmij::Buffer; COLUMN_COUNT] = std::array::from_fn(|_| zmij::Buffer::new());
     // The slices of the range, so that the row loop indexes within known lengths.
     let columns: [&[f64]; COLUMN_COUNT] = std::array::from_fn(|j| &block.columns[j][range.clone()]);
     let need = range.len() * LINE_MAX_BYTES;
@@ -279,18 +378,29 @@ fn format_rows(
         out.resize(need, 0);
     }
     let out = &mut out[..need];
+    let mut time_text = [0u8; 24];
     let mut at = 0;
     for m in 0..range.len() {
-        for (j, (c, &source)) in columns.iter().zip(sources).enumerate() {
-            let start = at;
-            at = if source == j {
-                put_text(out, at, shortest(&mut text, c[m]))
-            } else {
-                let (a, b) = spans[source];
-                let (done, rest) = out.split_at_mut(at);
-                at + put_text(rest, 0, &done[a..b])
-            };
-            spans[j] = (start, at);
+        let mut fields: [&[u8]; COLUMN_COUNT] = [&[]; COLUMN_COUNT];
+        // Column 0 is t_n: from its sample index where the rate allows.
+        let mut from = 0;
+        if let Some(len) = time.and_then(|t| t.write(block.first + range.start + m, &mut time_text))
+        {
+            fields[0] = &time_text[..len];
+            from = 1;
+        }
+        for (j, (field, text)) in fields
+            .iter_mut()
+            .zip(texts.iter_mut())
+            .enumerate()
+            .skip(from)
+        {
+            if sources[j] == j {
+                *field = shortest(text, columns[j][m]);
+            }
+        }
+        for (j, &source) in sources.iter().enumerate() {
+            at = put_text(out, at, fields[source]);
             out[at] = if j + 1 < COLUMN_COUNT { b',' } else { b'\n' };
             at += 1;
         }
@@ -300,7 +410,7 @@ fn format_rows(
 
 /// Writes the CSV ([`HEADER`], then one row per sample) to `out` and flushes it, synthesising
 /// `block_rows` rows at a time ([`BLOCK`] in the command). Each block is formatted on all
-/// cores, `CSV_SLICE` (32768) rows per task into buffers reused over the run, and written in order.
+/// cores (`write_block_csv`), into buffers reused over the run.
 pub fn write_csv(
     plan: &RunPlan,
     duration_s: f64,
@@ -309,35 +419,108 @@ pub fn write_csv(
     out: &mut dyn Write,
 ) -> anyhow::Result<()> {
     writeln!(out, "{HEADER}")?;
-    let mut buffers: Vec<(Vec<u8>, usize)> = vec![(Vec::new(), 0); workers()];
+    // Two buffers per worker: one being formatted, one formatted and waiting for its turn.
+    let mut buffers: Vec<Vec<u8>> = vec![Vec::new(); 2 * workers()];
+    let time = DecimalTime::for_rate(rate_hz);
     for_each_block(plan, duration_s, rate_hz, block_rows, |block| {
-        let sources = duplicate_sources(block);
-        let sources = &sources;
-        let mut m = 0;
-        while m < block.len() {
-            std::thread::scope(|scope| {
-                for (i, buf) in buffers.iter_mut().enumerate() {
-                    let start = (m + i * CSV_SLICE).min(block.len());
-                    let end = (start + CSV_SLICE).min(block.len());
-                    scope.spawn(move || {
-                        // The buffers' headers sit side by side in `buffers`: formatting into
-                        // them in place had both threads write one cache line per field (its
-                        // length), which cost as much as the formatting (false sharing). Each
-                        // thread works on its own moved-out Vec and puts it back.
-                        let mut text = std::mem::take(&mut buf.0);
-                        buf.1 = format_rows(block, sources, start..end, &mut text);
-                        buf.0 = text;
-                    });
-                }
-            });
-            for (buf, len) in &buffers {
-                out.write_all(&buf[..*len])?;
-            }
-            m += CSV_SLICE * buffers.len();
-        }
-        Ok(())
+        write_block_csv(block, time, CSV_SLICE, &mut buffers, out)
     })?;
     out.flush()?;
+    Ok(())
+}
+
+/// A slice of CSV text on its way from a worker to the writer: its index in the block, the
+/// buffer and the text's length in it.
+type Formatted = (usize, Vec<u8>, usize);
+
+/// Formats `block` as CSV on all cores and writes it to `out` in row order. The block is cut
+/// into slices of `slice_rows` rows (`CSV_SLICE`, 32768, in the command); each worker takes a
+/// free buffer from `buffers`, then the next slice, formats it and hands it to this thread,
+/// which writes the slices in order and returns their buffers to the workers. No worker waits for another's slice unless
+/// every buffer is taken, and memory stays at `buffers.len()` slices of text.
+///
+/// A buffer is taken before a slice, so the slice to be written next is always held by a
+/// worker that has a buffer: the writer never waits on a slice that cannot be formatted. A
+/// worker that finds no slice left puts its buffer back in the free list for the next one to
+/// find the same. After a write error the workers stop taking slices, and the error is
+/// returned once they end.
+fn write_block_csv(
+    block: &Block,
+    time: Option<DecimalTime>,
+    slice_rows: usize,
+    buffers: &mut Vec<Vec<u8>>,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::{Mutex, mpsc};
+    let sources = duplicate_sources(block);
+    let slice_rows = slice_rows.max(1);
+    let slices = block.len().div_ceil(slice_rows);
+    let next_slice = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let (free_tx, free_rx) = mpsc::channel::<Vec<u8>>();
+    if buffers.is_empty() {
+        // The workers need one buffer at least to take a slice.
+        buffers.push(Vec::new());
+    }
+    for text in buffers.drain(..) {
+        free_tx.send(text)?;
+    }
+    let free_rx = Mutex::new(free_rx);
+    let (done_tx, done_rx) = mpsc::channel::<Formatted>();
+    let result = std::thread::scope(|scope| {
+        for _ in 0..workers() {
+            let (done_tx, free_tx) = (done_tx.clone(), free_tx.clone());
+            let (free_rx, next_slice, stop, sources) = (&free_rx, &next_slice, &stop, &sources);
+            scope.spawn(move || {
+                loop {
+                    let mut text = match free_rx.lock().map(|rx| rx.recv()) {
+                        Ok(Ok(text)) => text,
+                        _ => break,
+                    };
+                    let i = next_slice.fetch_add(1, Ordering::Relaxed);
+                    if i >= slices || stop.load(Ordering::Relaxed) {
+                        // The receiver lives until the end of this function.
+                        let _ = free_tx.send(text);
+                        break;
+                    }
+                    let start = i * slice_rows;
+                    let end = (start + slice_rows).min(block.len());
+                    let len = format_rows(block, sources, time, start..end, &mut text);
+                    if done_tx.send((i, text, len)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(done_tx);
+        let mut waiting: Vec<Option<(Vec<u8>, usize)>> = vec![None; slices];
+        let mut to_write = 0;
+        let mut result = Ok(());
+        // Ends when every worker has ended (and dropped its sender).
+        for (i, text, len) in done_rx {
+            waiting[i] = Some((text, len));
+            while let Some((text, len)) = waiting.get_mut(to_write).and_then(Option::take) {
+                if result.is_ok() {
+                    result = out.write_all(&text[..len]);
+                    if result.is_err() {
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                }
+                // The free list's receiver lives until the end of this function, so this
+                // does not fail; the buffers left in it are collected below.
+                let _ = free_tx.send(text);
+                to_write += 1;
+            }
+        }
+        result
+    });
+    drop(free_tx);
+    result?;
+    // Every buffer is back in the free list once the workers have ended.
+    if let Ok(rx) = free_rx.into_inner() {
+        buffers.extend(rx.try_iter());
+    }
     Ok(())
 }
 
@@ -631,7 +814,7 @@ mod tests {
         assert_eq!((sources[14], sources[18]), (6, 6));
         let mut out = vec![b'x'; 100_000];
         for range in [0..rows, 5..9, 7..7] {
-            let len = format_rows(&block, &sources, range.clone(), &mut out);
+            let len = format_rows(&block, &sources, None, range.clone(), &mut out);
             let mut text = zmij::Buffer::new();
             let want: String = range
                 .map(|m| {
@@ -645,5 +828,147 @@ mod tests {
                 .collect();
             assert_eq!(String::from_utf8_lossy(&out[..len]), want);
         }
+    }
+
+    /// A writer that takes `room` bytes, then fails as a full disk does.
+    struct FullAfter {
+        room: usize,
+        taken: Vec<u8>,
+    }
+
+    impl Write for FullAfter {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.taken.len() + buf.len() > self.room {
+                return Err(std::io::Error::from(std::io::ErrorKind::StorageFull));
+            }
+            self.taken.extend_from_slice(buf);
+            Ok(buf.len())
+        }
+
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    fn varied_block(rows: usize) -> Block {
+        let mut block = Block {
+            first: 40,
+            ..Block::default()
+        };
+        for (j, c) in block.columns.iter_mut().enumerate() {
+            *c = (0..rows)
+                .map(|m| ((m * 31 + j * 17) as f64 * 0.37).sin() * 10f64.powi(j as i32 % 5 - 2))
+                .collect();
+        }
+        block
+    }
+
+    /// Slices formatted on all cores come out in row order, the same text as one call of
+    /// `format_rows` over the block writes, and every buffer comes back for the next block,
+    /// for pools as small as one buffer and slices that do not divide the block.
+    #[test]
+    fn write_block_csv_writes_the_slices_in_order_and_keeps_its_buffers() {
+        let block = varied_block(1000);
+        let sources = duplicate_sources(&block);
+        let mut whole = Vec::new();
+        let len = format_rows(&block, &sources, None, 0..block.len(), &mut whole);
+        for (pool, slice_rows) in [(1, 7), (2, 1000), (3, 64), (4, 999), (8, 1), (0, 5)] {
+            let mut buffers = vec![Vec::new(); pool];
+            for _ in 0..2 {
+                let mut out = Vec::new();
+                write_block_csv(&block, None, slice_rows, &mut buffers, &mut out)
+                    .expect("a Vec takes it all");
+                assert!(out == whole[..len], "pool {pool}, slices of {slice_rows}");
+                assert_eq!(buffers.len(), pool.max(1));
+            }
+        }
+    }
+
+    /// A write that fails (a full disk), at the first write or later, ends the block with that
+    /// error: no hang with workers waiting for buffers, no panic.
+    #[test]
+    fn write_block_csv_returns_a_write_error_and_stops() {
+        let block = varied_block(3000);
+        let mut buffers = vec![Vec::new(); 4];
+        for room in [0, 1, 5000, 100_000] {
+            let mut out = FullAfter {
+                room,
+                taken: Vec::new(),
+            };
+            let err = write_block_csv(&block, None, 10, &mut buffers, &mut out)
+                .expect_err("the disk is full");
+            assert_eq!(
+                err.downcast_ref::<std::io::Error>()
+                    .map(std::io::Error::kind),
+                Some(std::io::ErrorKind::StorageFull),
+                "{err:#}"
+            );
+            assert!(out.taken.len() <= room);
+            buffers = vec![Vec::new(); 4];
+        }
+    }
+
+    /// The integer text of t_n against the formatter's text of `n as f64 / R`, over every rate
+    /// it takes, the first and last samples of long runs and of 15-digit d, and the rates it
+    /// refuses.
+    #[test]
+    fn decimal_time_writes_the_shortest_text_of_n_over_r() {
+        let mut text = zmij::Buffer::new();
+        let mut time_text = [0u8; 24];
+        let mut rates = 0;
+        for rate in 1..=100_000u64 {
+            let Some(time) = DecimalTime::for_rate(rate as f64) else {
+                continue;
+            };
+            rates += 1;
+            let last = (DECIMAL_TIME_MAX / time.scale) as usize;
+            let ns = (0..3000)
+                .chain((1..200).map(|i| i * 7919 * rate as usize))
+                .chain(8_640_000 * rate as usize / 100..8_640_000 * rate as usize / 100 + 50)
+                .chain(last - 50..=last);
+            for n in ns {
+                let want = shortest(&mut text, n as f64 / rate as f64);
+                let len = time
+                    .write(n, &mut time_text)
+                    .expect("d has 15 digits at most");
+                assert_eq!(
+                    String::from_utf8_lossy(&time_text[..len]),
+                    String::from_utf8_lossy(want),
+                    "n = {n}, rate = {rate} Hz"
+                );
+            }
+            assert_eq!(time.write(last + 1, &mut time_text), None);
+        }
+        // 2^a 5^b up to 10^5 with a, b <= 5: 36 rates.
+        assert_eq!(rates, 36);
+        for rate in [0.0, 0.5, 3.0, 64.0, 99.5, 200_000.0, f64::NAN] {
+            assert_eq!(DecimalTime::for_rate(rate), None, "{rate} Hz");
+        }
+    }
+
+    /// A block of real t_n formats the same with the integer time text as without it.
+    #[test]
+    fn format_rows_writes_the_same_time_text_from_integers() {
+        let rate_hz = 250.0;
+        let mut block = Block {
+            first: 1_000_003,
+            ..Block::default()
+        };
+        for (j, c) in block.columns.iter_mut().enumerate() {
+            let factor = if j == 0 { 1.0 } else { j as f64 + 0.5 };
+            *c = (0..700)
+                .map(|m| (block.first + m) as f64 / rate_hz * factor)
+                .collect();
+        }
+        let sources = duplicate_sources(&block);
+        let time = DecimalTime::for_rate(rate_hz);
+        assert!(time.is_some());
+        let (mut with, mut without) = (Vec::new(), Vec::new());
+        let n = format_rows(&block, &sources, time, 3..700, &mut with);
+        let m = format_rows(&block, &sources, None, 3..700, &mut without);
+        assert_eq!(
+            String::from_utf8_lossy(&with[..n]),
+            String::from_utf8_lossy(&without[..m])
+        );
     }
 }

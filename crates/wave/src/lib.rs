@@ -11,7 +11,7 @@
 //! each DOF. An [`Evaluator`] (any t) or a [`TickEvaluator`] (fixed tick) then returns a
 //! [`SeaState`]: the wave elevation and the 6-DOF [`ShipMotion`] with exact velocity and
 //! acceleration, without allocating. [`synthesize`] makes long offline series, by FFT where the
-//! grid is uniform.
+//! grid is uniform; [`synthesize_into`] does the same into vectors reused from block to block.
 //!
 //! Units are SI throughout: rad/s, m, rad, s. The body frame is x to the bow, y to port, z up.
 //!
@@ -38,12 +38,12 @@ pub mod synth;
 pub mod transfer;
 
 pub use error::{ModelError, Param};
-pub use eval::{Evaluator, TickEvaluator, evaluate_reference};
+pub use eval::{Evaluator, SERIES, TickEvaluator, evaluate_reference};
 pub use motion::{DOF_COUNT, Dof, Kinematic, SeaState, ShipMotion, SixDofMotion};
 pub use plan::{
     Band, Components, DofComponents, DofModel, Encounter, Excitation, ModelConfig, PhaseMode,
     Series,
 };
 pub use spectrum::{Moments, Spectrum};
-pub use synth::{Synthesis, synthesize, synthesize_direct, synthesize_fft};
+pub use synth::{Synthesis, synthesize, synthesize_direct, synthesize_fft, synthesize_into};
 pub use transfer::{Response, TransferValue};

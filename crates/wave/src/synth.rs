@@ -13,7 +13,9 @@
 //!   e^{j w_k t_n}, re-anchored with exact sin/cos every 1024 samples.
 //! - [`synthesize`] picks the FFT path when the grid is uniform.
 //!
-//! Both split the work over the available cores with scoped threads.
+//! Both split the work over the available cores with scoped threads: the direct sum by
+//! contiguous ranges of samples, the chirp-z path by transforms (one series, L samples) that
+//! the threads take in turn. [`synthesize_into`] writes into caller-held vectors.
 
 use crate::eval::SERIES;
 use crate::plan::Components;
@@ -47,10 +49,32 @@ impl Synthesis {
 /// Synthesises `samples` samples at `rate_hz` from `t0_s`, by FFT when the grid is uniform,
 /// directly otherwise.
 pub fn synthesize(components: &Components, t0_s: f64, rate_hz: f64, samples: usize) -> Synthesis {
-    if components.uniform_grid().is_some() {
-        synthesize_fft(components, t0_s, rate_hz, samples)
-    } else {
-        synthesize_direct(components, t0_s, rate_hz, samples)
+    let mut series = Default::default();
+    synthesize_into(components, t0_s, rate_hz, samples, &mut series);
+    Synthesis {
+        t0_s,
+        rate_hz,
+        series,
+    }
+}
+
+/// [`synthesize`] into caller-held vectors: each `series[j]` is resized to `samples` and every
+/// element overwritten (`series[0]` = wave, `series[1 + dof index]` = that DOF), so vectors
+/// reused from block to block of a long series are neither zeroed nor faulted in again.
+pub fn synthesize_into(
+    components: &Components,
+    t0_s: f64,
+    rate_hz: f64,
+    samples: usize,
+    series: &mut [Vec<f64>; SERIES],
+) {
+    for s in series.iter_mut() {
+        // Only rows beyond the vector's current length are written here (zeroed).
+        s.resize(samples, 0.0);
+    }
+    match components.uniform_grid() {
+        Some((w0, dw)) => fft_into(components, w0, dw, t0_s, rate_hz, series),
+        None => direct_into(components, t0_s, rate_hz, series),
     }
 }
 
@@ -67,7 +91,19 @@ pub fn synthesize_direct(
     rate_hz: f64,
     samples: usize,
 ) -> Synthesis {
+    let mut series: [Vec<f64>; SERIES] = std::array::from_fn(|_| vec![0.0; samples]);
+    direct_into(components, t0_s, rate_hz, &mut series);
+    Synthesis {
+        t0_s,
+        rate_hz,
+        series,
+    }
+}
+
+/// Direct summation into `out`, whose vectors all have the block's length.
+fn direct_into(components: &Components, t0_s: f64, rate_hz: f64, out: &mut [Vec<f64>; SERIES]) {
     const ANCHOR: usize = 1024;
+    let samples = out[0].len();
     let n = components.len();
     let omega = &components.omega_run_rad_s;
     // coef[k * SERIES + j] = (c cos phi, c sin phi) of series j at bin k.
@@ -80,7 +116,6 @@ pub fn synthesize_direct(
     }
     let dt = 1.0 / rate_hz;
     let step: Vec<(f64, f64)> = omega.iter().map(|w| (w * dt).sin_cos()).collect();
-    let mut out: [Vec<f64>; SERIES] = std::array::from_fn(|_| vec![0.0; samples]);
     let parts = workers();
     let chunk = samples.div_ceil(parts).max(1);
     // Each worker fills a contiguous range of samples of all series.
@@ -129,24 +164,31 @@ pub fn synthesize_direct(
             });
         }
     });
-    Synthesis {
-        t0_s,
-        rate_hz,
-        series: out,
-    }
 }
 
 /// Chirp-z (Bluestein) FFT synthesis; falls back to [`synthesize_direct`] when the run
-/// frequencies are not uniformly spaced.
+/// frequencies are not uniformly spaced. That is the choice [`synthesize`] makes, so this is
+/// the same function under the name of the path it takes where it can (for benches and tests
+/// that compare the two paths).
 pub fn synthesize_fft(
     components: &Components,
     t0_s: f64,
     rate_hz: f64,
     samples: usize,
 ) -> Synthesis {
-    let Some((w0, dw)) = components.uniform_grid() else {
-        return synthesize_direct(components, t0_s, rate_hz, samples);
-    };
+    synthesize(components, t0_s, rate_hz, samples)
+}
+
+/// Chirp-z synthesis into `out`, whose vectors all have the block's length, on the uniform
+/// grid w_k = w0 + k dw.
+fn fft_into(
+    components: &Components,
+    w0: f64,
+    dw: f64,
+    t0_s: f64,
+    rate_hz: f64,
+    out: &mut [Vec<f64>; SERIES],
+) {
     let n = components.len();
     let theta = dw / rate_hz;
     let l_max = ((2.0e5 / theta).sqrt() as usize).max(n + 1);
@@ -197,15 +239,20 @@ pub fn synthesize_fft(
                 .collect()
         })
         .collect();
-    let mut out: [Vec<f64>; SERIES] = std::array::from_fn(|_| vec![0.0; samples]);
-    let parts = workers();
+    // The work is cut into transforms (a series and its L samples from n0) that the workers
+    // take in turn, so that no core idles while another finishes a whole series (seven
+    // series on two cores split 4 : 3) or is held up by the machine.
+    let mut transforms = Vec::new();
+    for (j, dst) in out.iter_mut().enumerate() {
+        for (i, chunk) in dst.chunks_mut(l).enumerate() {
+            transforms.push((j, i * l, chunk));
+        }
+    }
+    let transforms = std::sync::Mutex::new(transforms.into_iter());
     std::thread::scope(|scope| {
-        let mut slots: Vec<(usize, &mut Vec<f64>)> = out.iter_mut().enumerate().collect();
-        let per = SERIES.div_ceil(parts);
-        while !slots.is_empty() {
-            let mine: Vec<(usize, &mut Vec<f64>)> = slots.drain(..per.min(slots.len())).collect();
-            let (fwd, inv, bhat, pre, post, coefficients) =
-                (&fwd, &inv, &bhat, &pre, &post, &coefficients);
+        for _ in 0..workers() {
+            let (fwd, inv, bhat, pre, post, coefficients, transforms) =
+                (&fwd, &inv, &bhat, &pre, &post, &coefficients, &transforms);
             scope.spawn(move || {
                 let mut buf = vec![Complex64::new(0.0, 0.0); p];
                 let mut scratch = vec![
@@ -213,34 +260,25 @@ pub fn synthesize_fft(
                     fwd.get_inplace_scratch_len()
                         .max(inv.get_inplace_scratch_len())
                 ];
-                for (j, dst) in mine {
+                // A poisoned lock means another worker panicked: stop, the scope re-raises it.
+                while let Some((j, n0, dst)) = transforms.lock().ok().and_then(|mut t| t.next()) {
                     let x = &coefficients[j];
-                    let mut n0 = 0;
-                    while n0 < samples {
-                        let t_block = t0_s + n0 as f64 / rate_hz;
-                        buf.iter_mut().for_each(|b| *b = Complex64::new(0.0, 0.0));
-                        for k in 0..n {
-                            let (s, c) = ((w0 + k as f64 * dw) * t_block).sin_cos();
-                            buf[k] = x[k] * Complex64::new(c, s) * pre[k];
-                        }
-                        fwd.process_with_scratch(&mut buf, &mut scratch);
-                        for (b, h) in buf.iter_mut().zip(bhat) {
-                            *b *= h;
-                        }
-                        inv.process_with_scratch(&mut buf, &mut scratch);
-                        let take = l.min(samples - n0);
-                        for m in 0..take {
-                            dst[n0 + m] = (post[m] * buf[m]).re;
-                        }
-                        n0 += take;
+                    let t_block = t0_s + n0 as f64 / rate_hz;
+                    buf.iter_mut().for_each(|b| *b = Complex64::new(0.0, 0.0));
+                    for k in 0..n {
+                        let (s, c) = ((w0 + k as f64 * dw) * t_block).sin_cos();
+                        buf[k] = x[k] * Complex64::new(c, s) * pre[k];
+                    }
+                    fwd.process_with_scratch(&mut buf, &mut scratch);
+                    for (b, h) in buf.iter_mut().zip(bhat) {
+                        *b *= h;
+                    }
+                    inv.process_with_scratch(&mut buf, &mut scratch);
+                    for (d, (p, b)) in dst.iter_mut().zip(post.iter().zip(buf.iter())) {
+                        *d = (p * b).re;
                     }
                 }
             });
         }
     });
-    Synthesis {
-        t0_s,
-        rate_hz,
-        series: out,
-    }
 }

@@ -428,3 +428,34 @@ proptest! {
         }
     }
 }
+
+// `synthesize_into` over vectors left from an earlier, longer or shorter block and holding
+// other values writes every sample: the same series bit for bit as a fresh `synthesize`, on a
+// uniform grid (chirp-z, several transforms per series) and a jittered one (direct sum).
+#[test]
+fn synthesize_into_reused_vectors_equals_a_fresh_synthesis() {
+    let mut jittered = ModelConfig::paper_example();
+    jittered.encounter = Encounter::Exact;
+    jittered.band.jitter = true;
+    for config in [ModelConfig::paper_example(), jittered] {
+        let c = Components::plan(&config).expect("plans");
+        let mut reused: [Vec<f64>; SERIES] = std::array::from_fn(|j| vec![f64::NAN; 9_000 + j]);
+        for (t0, rate, n) in [
+            (0.0, 10.0, 80_000),
+            (8000.0, 10.0, 1_234),
+            (3.5, 2.0, 50_000),
+        ] {
+            synthesize_into(&c, t0, rate, n, &mut reused);
+            let fresh = synthesize(&c, t0, rate, n);
+            for (j, (got, want)) in reused.iter().zip(&fresh.series).enumerate() {
+                assert_eq!(got.len(), n);
+                assert!(
+                    got.iter()
+                        .zip(want)
+                        .all(|(g, w)| g.to_bits() == w.to_bits()),
+                    "series {j}, {n} samples from t = {t0}"
+                );
+            }
+        }
+    }
+}
