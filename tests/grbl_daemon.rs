@@ -5,8 +5,8 @@
 //! served by `platformd sim-controller` in its own process, or a second GRBL board.
 
 use super::{
-    all_real_time, rates_text, sim_clock_rates, sim_exe, sim_lock, unparsed_within_bound,
-    yield_firmware_thread,
+    all_real_time, rates_text, refusals_within_bound, sim_clock_rates, sim_exe, sim_lock,
+    unparsed_within_bound, yield_firmware_thread,
 };
 use crate::util::{SimController, files_ending, pty_lock, read_log, temp_dir};
 use daemon::logformat::Topic;
@@ -36,8 +36,9 @@ impl Board {
     fn start(exe: &Path, name: &str) -> Board {
         let dir = temp_dir(name);
         let _pty = pty_lock();
-        let (master, slave) = TTYPort::pair().expect("pty pair");
+        let (master, mut slave) = TTYPort::pair().expect("pty pair");
         let path = slave.name().expect("slave path");
+        daemon_port_settings(&path, &mut slave);
         let master = owned(master);
         let out = master.try_clone().expect("clone master");
         // Ahead of the daemon and the test (nice -5, as root), as in tests/grbl.rs.
@@ -65,6 +66,65 @@ impl Drop for Board {
     fn drop(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
+    }
+}
+
+/// Gives the pty the settings the daemon's open makes (serialport: `CREAD | CLOCAL`, raw, then
+/// no parity, no flow control, 8 data bits, 1 stop bit, 115200 baud), before the firmware
+/// starts.
+///
+/// grbl-sim saves its standard input's termios and restores it around every poll of the line
+/// (`enable_kbhit` in its platform_LINUX.c, thousands of times a second), and termios calls on a
+/// pty's master act on the slave's settings. A daemon's open that lands between a save and its
+/// restore is undone, and serialport's check of what it set fails ("Settings did not apply
+/// correctly", seen once in CI). With the settings already the daemon's, the restore writes
+/// what the daemon set. A real board's UART has no such second writer.
+fn daemon_port_settings(path: &str, slave: &mut TTYPort) {
+    use nix::sys::termios::{ControlFlags, SetArg, cfmakeraw, tcgetattr, tcsetattr};
+    let f = open_slave(path);
+    let mut t = tcgetattr(&f).expect("tcgetattr");
+    t.control_flags |= ControlFlags::CREAD | ControlFlags::CLOCAL;
+    cfmakeraw(&mut t);
+    tcsetattr(&f, SetArg::TCSANOW, &t).expect("tcsetattr");
+    slave
+        .set_parity(serialport::Parity::None)
+        .and_then(|()| slave.set_flow_control(serialport::FlowControl::None))
+        .and_then(|()| slave.set_data_bits(serialport::DataBits::Eight))
+        .and_then(|()| slave.set_stop_bits(serialport::StopBits::One))
+        .and_then(|()| slave.set_baud_rate(115_200))
+        .expect("port settings");
+}
+
+/// The port's settings, to check that a daemon's open left them as [`daemon_port_settings`]
+/// made them.
+fn port_settings(path: &str) -> nix::sys::termios::Termios {
+    nix::sys::termios::tcgetattr(open_slave(path)).expect("tcgetattr")
+}
+
+/// The pty's slave side by its path, for its termios (no lock taken, no settings changed).
+fn open_slave(path: &str) -> std::fs::File {
+    std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(path)
+        .expect("open pty slave")
+}
+
+/// A fault the simulator causes even with its clock at real time, named (docs/controllers.md),
+/// or None:
+/// - the stepper frozen in Jog while the firmware still answers ("The simulator's clock":
+///   grbl-sim's status register is one global both its threads save and restore, which can
+///   leave the stepper interrupt disabled for good; read in its code);
+/// - queued motion dropped ("Lines garbled by the simulator": seen in CI's log at real time,
+///   GRBL's planner emptied short of its segments mid-run; the firmware drops queued motion
+///   only on a jog cancel or a reset, and the driver sends a jog cancel only when it stops).
+fn simulator_symptom(t: &str) -> Option<&'static str> {
+    if t.contains("GRBL stopped following") && t.contains("(state Jog") {
+        Some("a firmware's stepper froze in Jog")
+    } else if t.contains("GRBL dropped its queued motion") {
+        Some("a firmware dropped its queued motion")
+    } else {
+        None
     }
 }
 
@@ -136,10 +196,16 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
     let board = Board::start(&exe, "grbl_daemon_setup_fw");
     let b = SimController::start(&["--axes", "swing,rotary"]);
     let cfg = config(&dir, &board.path, &b.path, false, 10.0);
+    let settings = port_settings(&board.path);
 
     let o = run(&cfg, &dir, "5");
     let t = text(&o);
     assert_eq!(o.status.code(), Some(3), "{t}");
+    let after_open = port_settings(&board.path);
+    assert!(
+        after_open == settings,
+        "the daemon's open changed the port: {settings:?} -> {after_open:?}"
+    );
     assert!(t.contains("$100=800") && t.contains("$110=960"), "{t}");
 
     let o = grbl_setup(&cfg, "a");
@@ -180,24 +246,17 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
             rates_text(&after)
         );
         // A fault of either controller: on a machine that starves the firmware, the native
-        // B (its own paced process) misses its replies too. One symptom is taken even with the
-        // clock at real time before and after: the stepper frozen in Jog while the firmware
-        // still answers (docs/controllers.md, "The simulator's clock": grbl-sim's status
-        // register is one global both its threads save and restore, which can leave the
-        // stepper interrupt disabled for good; read in its code, not observed). It is retried
-        // and said, never passed silently.
-        let frozen_in_jog = t.contains("GRBL stopped following") && t.contains("(state Jog");
+        // B (its own paced process) misses its replies too. The simulator's own symptoms are
+        // taken even with the clock at real time before and after (`simulator_symptom`).
+        // Retried and said, never passed silently.
+        let symptom = simulator_symptom(&t);
         assert!(
             o.status.code() == Some(3)
                 && t.contains("fault: controller ")
-                && (frozen_in_jog || !(all_real_time(&before) && all_real_time(&after))),
+                && (symptom.is_some() || !(all_real_time(&before) && all_real_time(&after))),
             "attempt {attempt} ({rates}): {t}"
         );
-        let why = if frozen_in_jog {
-            "the firmware's stepper froze in Jog"
-        } else {
-            "the firmware fell behind real time"
-        };
+        let why = symptom.unwrap_or("the firmware fell behind real time");
         if attempt == 3 {
             // Three starved firmwares in a row: the daemon faulted cleanly each time (exit 3,
             // the board's emergency stop confirmed), which is what it must do; the run itself
@@ -334,8 +393,8 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
 }
 
 /// One two-board run on fresh boards, judged in full when it parked; `Err` (said, tried again)
-/// where it faulted cleanly because the machine did not give both firmwares real time, or
-/// because a firmware's stepper froze in `Jog` (docs/controllers.md, "The simulator's clock").
+/// where it faulted cleanly because the machine did not give both firmwares real time, or of
+/// one of the simulator's own symptoms ([`simulator_symptom`]).
 fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
     let dir = temp_dir("grbl_daemon_two");
     let mut a = Board::start(exe, "grbl_daemon_two_a_fw");
@@ -376,8 +435,10 @@ fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
         .arg("--log-dir")
         .arg(&dir)
         .env("NOTIFY_SOCKET", &sock_path)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
+        // To files, not pipes: nothing reads a pipe until the run ends, and a daemon that
+        // fills one (a wire trace, `RUST_LOG=grbl::wire=trace`) would block on its writes.
+        .stdout(std::fs::File::create(dir.join("daemon.stdout")).expect("stdout file"))
+        .stderr(std::fs::File::create(dir.join("daemon.stderr")).expect("stderr file"))
         .spawn()
         .expect("platformd runs");
     // The `run` phase starts after the ramp-in (STATUS=running: ...); SIGTERM run_s later.
@@ -398,7 +459,11 @@ fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
             signalled = true;
         }
     }
-    let o = child.wait_with_output().expect("exits");
+    let o = Output {
+        status: child.wait().expect("exits"),
+        stdout: std::fs::read(dir.join("daemon.stdout")).expect("stdout"),
+        stderr: std::fs::read(dir.join("daemon.stderr")).expect("stderr"),
+    };
     let t = text(&o);
     let clock_after = sim_clock_rates(&mut [&mut a.slave, &mut b.slave], Duration::from_secs(3));
     let rates = format!(
@@ -466,9 +531,9 @@ fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
     eprintln!("{section}");
     if o.status.code() != Some(0) {
         let starved = !(all_real_time(&clock_before) && all_real_time(&clock_after));
-        let frozen_in_jog = t.contains("GRBL stopped following") && t.contains("(state Jog");
+        let symptom = simulator_symptom(&t);
         assert!(
-            (starved || frozen_in_jog)
+            (starved || symptom.is_some())
                 && o.status.code() == Some(3)
                 && t.contains("fault: controller ")
                 && t.contains("A confirmed, B confirmed"),
@@ -476,11 +541,7 @@ fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
         );
         return Err(format!(
             "SEEN: {} ({rates}); the daemon faulted cleanly (exit 3, both stops confirmed)",
-            if frozen_in_jog {
-                "a firmware's stepper froze in Jog"
-            } else {
-                "the machine did not give both simulated firmwares real time"
-            }
+            symptom.unwrap_or("the machine did not give both simulated firmwares real time")
         ));
     }
     assert!(signalled && t.contains("parked at neutral"), "{t}");
@@ -497,8 +558,13 @@ fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
         let clock = [clock_before[i], clock_after[i]];
         unparsed_within_bound(unparsed, reports, &clock, &format!("controller {c}"));
         // error:8 answers of a dry restart (GRBL ran its queue as a cycle) are held, not
-        // counted here; the log says how many there were.
-        assert_eq!(last["errors"], 0, "controller {c}: no error: reply: {last}");
+        // counted here; the log says how many there were. A jog line garbled on the way in is
+        // refused (error:9, say) and counted: within a bound, and said.
+        refusals_within_bound(
+            last["errors"].as_u64().unwrap_or(u64::MAX / 100),
+            reports,
+            &format!("controller {c}"),
+        );
         if last["dry_restarts"].as_u64().unwrap_or(0) > 0 {
             eprintln!("SEEN: controller {c}: dry restarts held: {last}");
         }

@@ -1158,7 +1158,13 @@ pub fn open_drivers(
             error: e.into(),
         })?;
         if l.driver == DriverKind::Grbl && peers == Peers::Configured {
-            drivers.push(Box::new(GrblDriver::new(t, l.grbl.clone(), clock.clone())));
+            drivers.push(Box::new(
+                GrblDriver::new(t, l.grbl.clone(), clock.clone()).with_wire_name(format!(
+                    "{} {}",
+                    c.name(),
+                    paths[c]
+                )),
+            ));
             continue;
         }
         // The virtual controllers are named after their controller (`sim-a`, `sim-b`).

@@ -24,6 +24,9 @@ pub fn alarm_meaning(code: u16) -> Option<&'static str> {
 /// `error:8`: a `$` command (a `$J=` jog among them) reached GRBL outside Idle and Jog.
 pub const IDLE_ERROR: u16 = 8;
 
+/// `error:15`: a jog target lies outside the machine travel (soft limits, `$130`-`$132`).
+pub const TRAVEL_EXCEEDED: u16 = 15;
+
 /// What `error:code` means; `None` for a code GRBL 1.1 does not define.
 pub fn error_meaning(code: u16) -> Option<&'static str> {
     Some(match code {

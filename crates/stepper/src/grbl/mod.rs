@@ -56,7 +56,9 @@
 //! frozen for [`GrblConfig::stall_s`] while the targets move ([`DriverError::Dead`]), a banner
 //! in mid-run (the board reset itself). Not a fault: `error:8` to a jog segment, where GRBL's
 //! planner ran dry as the segment arrived and it runs its queue as a cycle; the stream is held
-//! until GRBL is idle again (a dry restart, bounded by [`GrblConfig::stop_timeout_s`]).
+//! until GRBL is idle again (a dry restart, bounded by [`GrblConfig::stop_timeout_s`]); and one
+//! refused jog segment between two answered ones, a line garbled on the way
+//! ([`REFUSED_IN_A_ROW_FAULT`]).
 
 pub mod codes;
 pub mod settings;
@@ -83,6 +85,41 @@ use crate::driver::{ControllerReport, Driver, DriverError, DriverKind, DriverSta
 use crate::protocol::{AxisMove, AxisStatus, Feedback};
 use crate::transport::{Transport, TransportError};
 use stream::LineBuf;
+
+/// Refused jog segments in a row (no `ok` between) that end a stream as a fault.
+///
+/// GRBL's line has no checksum, so a byte changed on the way (line noise; on this machine's
+/// simulator a data race, docs/controllers.md "Lines garbled by the simulator") turns a jog
+/// line into one GRBL refuses: a `$J=` that lost its `$` is G-code in the Jog state
+/// (`error:9`), a lost digit a malformed number (`error:2`). A refused jog does not move, and
+/// the next segment goes to the newer absolute target, so one is warned and counted in
+/// `errors`; a second in a row is a fault, as is any `error:15` (a target outside GRBL's soft
+/// limits is the platform's travel set wrong, not noise). A driver that sent bad lines would
+/// have every line refused and fault within two segment periods.
+pub const REFUSED_IN_A_ROW_FAULT: u32 = 2;
+
+/// Planner blocks of GRBL on an Uno (`Bf:15,...` when its planner is empty).
+const PLANNER_BLOCKS: u16 = 15;
+
+/// Queued jog segments that cannot all run between two status reports: at one segment per
+/// [`GrblConfig::segment_s`] (0.1 s) and a feed at most 1.5 times the planned one, three take
+/// at least 0.2 s, four reports at 20 Hz. A planner that goes from this many to none between
+/// two reports, with GRBL short of the last segment it accepted by more than
+/// [`DROPPED_SHORT_USTEPS`], dropped them: GRBL does that only on a jog cancel or a reset, and
+/// its position then no longer follows the absolute targets. A fault
+/// ([`DriverError::Controller`]), named at once rather than as the growing lag it becomes.
+/// Seen on grbl-sim with its clock at real time (CI, 2026-12-15: 4 queued segments gone within
+/// 60 ms, GRBL `Idle` 1.8 degrees short, and the lag it left grew to a lag fault 16 s later);
+/// docs/controllers.md, "Lines garbled by the simulator".
+pub const DROPPED_BLOCKS: u16 = 3;
+
+/// How far short of its last accepted segment GRBL must be for [`DROPPED_BLOCKS`], microsteps
+/// (the rounding of a target to GRBL's steps is under one).
+pub const DROPPED_SHORT_USTEPS: f64 = 10.0;
+
+/// Rounds of writing and reading back that `platformd grbl-setup` makes before it gives up
+/// ([`GrblDriver::setup`]).
+pub const SETUP_ROUNDS: u32 = 3;
 
 /// Soft reset (Ctrl-X): GRBL stops at once and restarts, printing its banner.
 pub const SOFT_RESET: u8 = 0x18;
@@ -404,6 +441,8 @@ const QUERY_RETRY_S: f64 = 0.25;
 /// A GRBL 1.1 board driving two platform axes over `T`.
 pub struct GrblDriver<T: Transport> {
     transport: T,
+    /// The line's name in wire traces (`grbl::wire` at trace level), e.g. its port.
+    wire_name: String,
     config: GrblConfig,
     clock: SharedClock,
     linked: Option<Linked>,
@@ -432,6 +471,14 @@ pub struct GrblDriver<T: Transport> {
     feed_scale: f64,
     last_moved: Option<(f64, [f64; 2])>,
     dry_restart: Option<DryRestart>,
+    /// Jog segments refused since the last `ok` (see [`REFUSED_IN_A_ROW_FAULT`]).
+    refused_in_row: u32,
+    /// Targets of the jog segments awaiting an answer, in order, microsteps.
+    sent_targets: VecDeque<[f64; 2]>,
+    /// Target of the last jog segment GRBL accepted (`ok`), microsteps.
+    last_accepted: Option<[f64; 2]>,
+    /// GRBL emptied a planner of queued jogs short of their end ([`DROPPED_BLOCKS`]).
+    dropped_motion: Option<String>,
     /// The last report taken for garbled: (time, position), microsteps.
     rejected: Option<(f64, [f64; 2])>,
     counters: GrblCounters,
@@ -465,6 +512,7 @@ impl<T: Transport> GrblDriver<T> {
         let rx_limit = config.rx_limit_bytes;
         Self {
             transport,
+            wire_name: String::new(),
             config,
             clock,
             linked: None,
@@ -493,11 +541,23 @@ impl<T: Transport> GrblDriver<T> {
             feed_scale: 1.0,
             last_moved: None,
             dry_restart: None,
+            refused_in_row: 0,
+            sent_targets: VecDeque::with_capacity(16),
+            last_accepted: None,
+            dropped_motion: None,
             rejected: None,
             counters: GrblCounters::default(),
             fault: None,
             report: None,
         }
+    }
+
+    /// Names the line in wire traces: with `RUST_LOG=grbl::wire=trace` every line sent
+    /// (`>`) and received (`<`) is traced under this name (the daemon gives the controller and
+    /// its port).
+    pub fn with_wire_name(mut self, name: impl Into<String>) -> Self {
+        self.wire_name = name.into();
+        self
     }
 
     /// The configuration.
@@ -620,12 +680,17 @@ impl<T: Transport> GrblDriver<T> {
     }
 
     fn handle_line(&mut self, line: &str) {
+        tracing::trace!(target: "grbl::wire", "{} < {line}", self.wire_name);
         let event = if line == "ok" {
             self.counter.answered();
             self.counters.oks += 1;
+            if let Some(t) = self.sent_targets.pop_front() {
+                self.last_accepted = Some(t);
+            }
             Some(Event::Ok)
         } else if let Some(code) = line.strip_prefix("error:") {
             self.counter.answered();
+            self.sent_targets.pop_front();
             let code = code.trim().parse().unwrap_or(0);
             self.last_error = Some(code);
             if self.streaming && code == codes::IDLE_ERROR {
@@ -849,6 +914,7 @@ impl<T: Transport> GrblDriver<T> {
                     .clamp(-c.max_feed_correction, c.max_feed_correction);
                 self.feed_scale = 1.0 + corr;
             }
+            self.check_dropped_motion(status.buffer, pos);
             // Stall: the position frozen for stall_s while the targets moved.
             match self.last_moved {
                 Some((_, p)) if (pos[0] - p[0]).abs() < 1.5 && (pos[1] - p[1]).abs() < 1.5 => {}
@@ -914,6 +980,7 @@ impl<T: Transport> GrblDriver<T> {
     // ---- synchronous commands (connect, setup) --------------------------------------------
 
     fn send_line(&mut self, line: &str) -> Result<(), DriverError> {
+        tracing::trace!(target: "grbl::wire", "{} > {line}", self.wire_name);
         let mut bytes = Vec::with_capacity(line.len() + 1);
         bytes.extend_from_slice(line.as_bytes());
         bytes.push(b'\n');
@@ -1125,47 +1192,72 @@ impl<T: Transport> GrblDriver<T> {
     ) -> Result<Vec<SettingMismatch>, DriverError> {
         let (_, expected) = self.link_for(axes)?;
         self.reset_and_identify()?;
-        let seen = self.read_settings()?;
-        Ok(compare_settings(&seen, &expected))
+        self.settings_mismatches(&expected)
     }
 
-    /// Writes `lines` (`$N=value`), one at a time, each waiting for its `ok`. These go to
-    /// GRBL's EEPROM: only `platformd grbl-setup` calls this, never a run.
-    pub fn write_settings(&mut self, lines: &[String]) -> Result<(), DriverError> {
-        for l in lines {
-            if parse_setting_line(l).is_none() {
-                return Err(DriverError::Refused(format!(
-                    "`{l}` is not a `$N=value` line"
-                )));
-            }
-            self.command(l, None)?;
+    /// Reads `$$` and compares it with `expected`. A dump that differs is read once more and
+    /// that second reading is the answer: the line has no checksum, so one garbled setting
+    /// line must not be taken for the board's (a board set wrong says so twice).
+    fn settings_mismatches(
+        &mut self,
+        expected: &[ExpectedSetting],
+    ) -> Result<Vec<SettingMismatch>, DriverError> {
+        let seen = self.read_settings()?;
+        if compare_settings(&seen, expected).is_empty() {
+            return Ok(Vec::new());
         }
-        Ok(())
+        let seen = self.read_settings()?;
+        Ok(compare_settings(&seen, expected))
     }
 
     /// `platformd grbl-setup`: resets the board, writes the settings `axes` need where they
-    /// differ, and reads them back; returns the lines written. Refuses if they still differ.
+    /// differ, and reads them back; returns the lines written. A line GRBL refused, or a value
+    /// that reads back different, is written again in the next of [`SETUP_ROUNDS`] rounds (a
+    /// setting line garbled on the way is refused, `error:1`, or stores a wrong value; writing
+    /// the right value again is harmless). Refuses if they still differ after the last round,
+    /// with what differs and what GRBL said.
     pub fn setup(&mut self, axes: [&Axis; 2]) -> Result<Vec<String>, DriverError> {
         let (_, expected) = self.link_for(axes)?;
         self.reset_and_identify()?;
-        let seen = self.read_settings()?;
-        let lines: Vec<String> = compare_settings(&seen, &expected)
-            .iter()
-            .map(SettingMismatch::fix_line)
-            .collect();
-        self.write_settings(&lines)?;
-        let after = self.read_settings()?;
-        let left = compare_settings(&after, &expected);
-        if !left.is_empty() {
-            return Err(DriverError::Refused(format!(
-                "GRBL settings still differ after writing them: {}",
-                left.iter()
-                    .map(|m| m.to_string())
-                    .collect::<Vec<_>>()
-                    .join("; ")
-            )));
+        let mut left = self.settings_mismatches(&expected)?;
+        let mut written: Vec<String> = Vec::new();
+        let mut refusals: Vec<String> = Vec::new();
+        for _ in 0..SETUP_ROUNDS {
+            if left.is_empty() {
+                break;
+            }
+            refusals.clear();
+            for line in left.iter().map(SettingMismatch::fix_line) {
+                match self.command(&line, None) {
+                    Ok(()) => {
+                        if !written.contains(&line) {
+                            written.push(line);
+                        }
+                    }
+                    Err(DriverError::Controller(why)) => {
+                        tracing::warn!("{why}; written again in the next round");
+                        refusals.push(why);
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+            left = self.settings_mismatches(&expected)?;
         }
-        Ok(lines)
+        if left.is_empty() {
+            return Ok(written);
+        }
+        Err(DriverError::Refused(format!(
+            "GRBL settings still differ after writing them {SETUP_ROUNDS} times: {}{}",
+            left.iter()
+                .map(|m| m.to_string())
+                .collect::<Vec<_>>()
+                .join("; "),
+            if refusals.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", refusals.join("; "))
+            }
+        )))
     }
 
     // ---- streaming --------------------------------------------------------------------------
@@ -1190,6 +1282,10 @@ impl<T: Transport> GrblDriver<T> {
         self.feed_scale = 1.0;
         self.last_moved = None;
         self.dry_restart = None;
+        self.refused_in_row = 0;
+        self.sent_targets.clear();
+        self.last_accepted = None;
+        self.dropped_motion = None;
         self.streaming = false;
     }
 
@@ -1257,8 +1353,17 @@ impl<T: Transport> GrblDriver<T> {
             self.counters.segments_skipped += 1;
             return Ok(());
         }
+        tracing::trace!(
+            target: "grbl::wire",
+            "{} > {}",
+            self.wire_name,
+            String::from_utf8_lossy(self.line.as_bytes()).trim_end()
+        );
         self.transport.send(self.line.as_bytes())?;
         self.counter.sent(len);
+        if self.sent_targets.len() < self.sent_targets.capacity() {
+            self.sent_targets.push_back(target);
+        }
         self.counters.segments_sent += 1;
         self.counters.max_in_flight_bytes =
             self.counters.max_in_flight_bytes.max(self.counter.bytes());
@@ -1274,14 +1379,29 @@ impl<T: Transport> GrblDriver<T> {
     fn stream_events(&mut self) -> Result<(), DriverError> {
         while let Some(e) = self.events.pop_front() {
             match e {
-                Event::Ok | Event::Status | Event::Setting(..) => {}
+                Event::Ok => self.refused_in_row = 0,
+                Event::Status | Event::Setting(..) => {}
                 // Counted and held by `on_dry_restart`.
                 Event::Error(codes::IDLE_ERROR) if self.dry_restart.is_some() => {}
                 Event::Error(c) => {
-                    return Err(DriverError::Controller(format!(
-                        "GRBL refused a jog segment: {}",
+                    self.refused_in_row += 1;
+                    if c == codes::TRAVEL_EXCEEDED || self.refused_in_row >= REFUSED_IN_A_ROW_FAULT
+                    {
+                        return Err(DriverError::Controller(format!(
+                            "GRBL refused {}: {}",
+                            if self.refused_in_row > 1 {
+                                format!("{} jog segments in a row", self.refused_in_row)
+                            } else {
+                                "a jog segment".to_string()
+                            },
+                            codes::describe_error(c)
+                        )));
+                    }
+                    tracing::warn!(
+                        "GRBL refused one jog segment ({}): taken for a line garbled on the way; \
+                         the next segment goes to the newer target",
                         codes::describe_error(c)
-                    )));
+                    );
                 }
                 Event::Alarm(c) => return Err(DriverError::Controller(codes::describe_alarm(c))),
                 Event::Banner(b) => {
@@ -1294,8 +1414,42 @@ impl<T: Transport> GrblDriver<T> {
         Ok(())
     }
 
+    /// Notes a planner that went from [`DROPPED_BLOCKS`] or more queued jogs to none between two
+    /// reports with GRBL short of the last segment it accepted: the queued motion was dropped
+    /// (see [`DROPPED_BLOCKS`]). Called with each report while streaming, before it becomes
+    /// `last_status`.
+    fn check_dropped_motion(&mut self, buffer: Option<BufferState>, pos: [f64; 2]) {
+        let queued = |b: Option<BufferState>| {
+            b.map(|b| PLANNER_BLOCKS.saturating_sub(b.planner_blocks_free))
+        };
+        let (Some(before), Some(0), Some(end)) = (
+            queued(self.last_status.and_then(|s| s.buffer)),
+            queued(buffer),
+            self.last_accepted,
+        ) else {
+            return;
+        };
+        let short = [(end[0] - pos[0]).abs(), (end[1] - pos[1]).abs()];
+        if before >= DROPPED_BLOCKS
+            && self.dry_restart.is_none()
+            && short.iter().any(|s| *s > DROPPED_SHORT_USTEPS)
+            && self.dropped_motion.is_none()
+        {
+            self.dropped_motion = Some(format!(
+                "GRBL dropped its queued motion: its planner went from {before} queued jog \
+                 segments to none between two reports, {:.0} and {:.0} microsteps short of the \
+                 last segment it accepted (only a jog cancel or a reset drops queued motion, and \
+                 a run sends neither)",
+                short[0], short[1]
+            ));
+        }
+    }
+
     /// Dead line, lag bound and stall.
     fn check_health(&mut self, now: f64) -> Result<(), DriverError> {
+        if let Some(why) = self.dropped_motion.take() {
+            return Err(DriverError::Controller(why));
+        }
         let c = &self.config;
         let silent = now - self.last_report_s;
         if silent > c.dead_after_s {
@@ -1435,8 +1589,7 @@ impl<T: Transport> Driver for GrblDriver<T> {
         let (link, expected) = self.link_for(axes)?;
         self.fault = None;
         self.reset_and_identify()?;
-        let seen = self.read_settings()?;
-        let mismatches = compare_settings(&seen, &expected);
+        let mismatches = self.settings_mismatches(&expected)?;
         if !mismatches.is_empty() {
             let names = format!(
                 "{} on {}, {} on {}",
@@ -1616,8 +1769,17 @@ impl<T: Transport> Driver for GrblDriver<T> {
             nap: Duration::from_millis(1),
             refused: Some("$SLP"),
         };
-        self.settle(&wait, |d, _| {
-            Ok(d.last_status.is_some_and(|s| s.state == GrblState::Sleep))
+        self.settle(&wait, |d, reported| match d.last_status.map(|s| s.state) {
+            Some(GrblState::Sleep) => Ok(true),
+            // Still in a completed hold: the resume came in the same pass as the feed hold of
+            // the stop, which GRBL ignores by design (protocol.c: a cycle start "at the same
+            // time as the hold commands" does not resume), or it was lost. Resume again, once
+            // per fresh report; the `$SLP` waits in GRBL's buffer until it leaves the hold.
+            Some(GrblState::Hold { complete: true }) if reported => {
+                d.transport.send(&[CYCLE_START])?;
+                Ok(false)
+            }
+            _ => Ok(false),
         })
     }
 
@@ -1657,8 +1819,21 @@ mod tests {
         silent: bool,
         /// The state the status reports give (None: Idle).
         state: Option<&'static str>,
-        /// Jog lines still to answer with `error:8`.
+        /// Jog lines still to answer with `error:{refuse_code}` (8 when unset).
         refuse_jogs: u32,
+        refuse_code: Option<u16>,
+        /// `$N=value` lines still to answer with `error:1` (as if garbled on the way).
+        refuse_settings: u32,
+        /// `$$` dumps still to send with `$100` garbled to 250.
+        garble_dumps: u32,
+        /// Resumes (`~`) still to ignore while in `Hold:0`.
+        resumes_ignored: u32,
+        /// Resumes (`~`) received.
+        resumes: u32,
+        /// `$SLP` received: once out of any hold, the reports say `Sleep`.
+        sleep_requested: bool,
+        /// Free planner blocks the reports give (None: 15, empty).
+        blocks_free: Option<u16>,
         /// The next status report gives this position instead (a report garbled on the line).
         glitch: Option<[f64; 2]>,
         lines: Vec<String>,
@@ -1670,12 +1845,27 @@ mod tests {
             for &b in bytes {
                 match b {
                     SOFT_RESET => s.out.extend_from_slice(b"\r\nGrbl 1.1h ['$' for help]\r\n"),
+                    CYCLE_START => {
+                        s.resumes += 1;
+                        if s.resumes_ignored > 0 {
+                            s.resumes_ignored -= 1;
+                        } else if s.state == Some("Hold:0") {
+                            s.state = None;
+                        }
+                    }
+                    FEED_HOLD | JOG_CANCEL => {}
                     STATUS_QUERY => {
+                        let state = match (s.state, s.sleep_requested) {
+                            (Some(st), _) => st,
+                            (None, true) => "Sleep",
+                            (None, false) => "Idle",
+                        };
                         let r = format!(
-                            "<{}|MPos:{:.3},{:.3},0.000|Bf:15,128|FS:0,0|WCO:0.000,0.000,0.000>\r\n",
-                            s.state.unwrap_or("Idle"),
+                            "<{}|MPos:{:.3},{:.3},0.000|Bf:{},128|FS:0,0|WCO:0.000,0.000,0.000>\r\n",
+                            state,
                             s.glitch.map_or(s.mpos[0], |g| g[0]),
-                            s.glitch.take().map_or(s.mpos[1], |g| g[1])
+                            s.glitch.take().map_or(s.mpos[1], |g| g[1]),
+                            s.blocks_free.unwrap_or(15)
                         );
                         s.out.extend_from_slice(r.as_bytes());
                     }
@@ -1683,12 +1873,38 @@ mod tests {
                         let l = String::from_utf8_lossy(&s.line).to_string();
                         s.line.clear();
                         if l == "$$" {
-                            let d = s.dump.clone();
+                            let mut d = s.dump.clone();
+                            if s.garble_dumps > 0 {
+                                s.garble_dumps -= 1;
+                                d = d.replace("$100=800.000", "$100=250.000");
+                            }
                             s.out.extend_from_slice(d.as_bytes());
                         }
-                        if s.refuse_jogs > 0 && l.starts_with("$J=") {
+                        let setting = (l != "$$").then(|| parse_setting_line(&l)).flatten();
+                        if l == "$SLP" {
+                            s.sleep_requested = true;
+                        }
+                        if let Some((n, _)) = setting {
+                            if s.refuse_settings > 0 {
+                                s.refuse_settings -= 1;
+                                s.out.extend_from_slice(b"error:1\r\n");
+                            } else {
+                                // Stored: the dump's line for $n becomes this one.
+                                let key = format!("${n}=");
+                                let mut dump: Vec<String> = s
+                                    .dump
+                                    .lines()
+                                    .filter(|d| !d.starts_with(&key))
+                                    .map(str::to_string)
+                                    .collect();
+                                dump.push(l.clone());
+                                s.dump = dump.iter().map(|d| format!("{d}\r\n")).collect();
+                                s.out.extend_from_slice(b"ok\r\n");
+                            }
+                        } else if s.refuse_jogs > 0 && l.starts_with("$J=") {
                             s.refuse_jogs -= 1;
-                            s.out.extend_from_slice(b"error:8\r\n");
+                            let e = format!("error:{}\r\n", s.refuse_code.unwrap_or(8));
+                            s.out.extend_from_slice(e.as_bytes());
                         } else if !(s.silent && l.starts_with("$J=")) {
                             s.out.extend_from_slice(b"ok\r\n");
                         }
@@ -1939,6 +2155,217 @@ mod tests {
         // Refused at 0.5 s, bound 5 s: the fault comes at about 5.5 s.
         let at_s = f64::from(tick) * 0.02;
         assert!((5.4..=5.8).contains(&at_s), "fault at {at_s} s: {text}");
+    }
+
+    /// Streams 4000 usteps/s on level (the fake at the newest target, 4 segments queued) for
+    /// 50 ticks of 20 ms, to 4.9 mm; then the planner reads empty, with the fake at
+    /// `at_tick_50_mm`, for 30 more. Returns the first fault.
+    fn stream_then_empty_planner(at_tick_50_mm: f64) -> Option<DriverError> {
+        let (mut d, fake, clock, axes) = rig(GrblConfig::default());
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        for i in 0..80 {
+            let t = f64::from(i) * 0.02;
+            {
+                let mut s = fake.inner.lock().expect("lock");
+                if i < 50 {
+                    s.mpos = [4000.0 * t / 800.0, 0.0];
+                    s.blocks_free = Some(11);
+                } else {
+                    s.mpos = [at_tick_50_mm, 0.0];
+                    s.blocks_free = Some(15);
+                }
+            }
+            // Targets stop at tick 50: nothing more is sent once the planner is empty.
+            let target = 4000.0 * t.min(0.98);
+            if let Err(e) = d
+                .send_tick(moves([target, 0.0]))
+                .and_then(|()| d.finish_tick())
+            {
+                return Some(e);
+            }
+            clock.advance(Duration::from_millis(20));
+        }
+        None
+    }
+
+    // Four queued segments gone between two reports with GRBL 1.6 mm short of the last one it
+    // accepted: dropped motion, a fault named at once. All of them run (GRBL at their end): no
+    // fault.
+    #[test]
+    fn a_planner_emptied_short_of_its_segments_is_dropped_motion() {
+        let e = stream_then_empty_planner(3.0).expect("a fault");
+        let text = e.to_string();
+        assert!(matches!(e, DriverError::Controller(_)), "{e:?}");
+        assert!(text.contains("dropped its queued motion"), "{text}");
+        let none = stream_then_empty_planner(4.9);
+        assert!(none.is_none(), "{none:?}");
+    }
+
+    /// A board whose `$100` is GRBL's default (250 steps/mm, not 800), and whose first
+    /// `refused` setting lines are answered `error:1`: what `setup` returns.
+    fn setup_with_refused_lines(refused: u32) -> (Result<Vec<String>, DriverError>, Vec<String>) {
+        let (mut d, fake, _clock, axes) = rig(GrblConfig::default());
+        {
+            let mut s = fake.inner.lock().expect("lock");
+            s.dump = s.dump.replace("$100=800.000", "$100=250.000");
+            s.refuse_settings = refused;
+        }
+        let r = d.setup([&axes[0], &axes[1]]);
+        let lines = fake.inner.lock().expect("lock").lines.clone();
+        (r, lines)
+    }
+
+    /// A connected board left in `Hold:0` (a feed hold after the axes had stopped) that ignores
+    /// its first `ignored` resumes: what `disable` returns, and the resumes sent.
+    fn disable_from_a_hold(ignored: u32) -> (Result<(), DriverError>, u32) {
+        let (mut d, fake, _clock, axes) = rig(GrblConfig::default());
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        {
+            let mut s = fake.inner.lock().expect("lock");
+            s.state = Some("Hold:0");
+            s.resumes_ignored = ignored;
+        }
+        let r = d.disable();
+        let resumes = fake.inner.lock().expect("lock").resumes;
+        (r, resumes)
+    }
+
+    // GRBL ignores a resume that arrives with the stop's feed hold: the disable resumes again
+    // on the next report in Hold:0, and the `$SLP` then puts it to sleep.
+    #[test]
+    fn disable_resumes_a_hold_again_until_grbl_sleeps() {
+        let (r, resumes) = disable_from_a_hold(1);
+        r.expect("Sleep confirmed");
+        assert_eq!(resumes, 2);
+        let (r, resumes) = disable_from_a_hold(0);
+        r.expect("Sleep confirmed");
+        assert_eq!(resumes, 1);
+        // A hold that never ends is not confirmed, within stop_timeout_s.
+        let (r, resumes) = disable_from_a_hold(u32::MAX);
+        let text = r.expect_err("not confirmed").to_string();
+        assert!(text.contains("Sleep") && text.contains("Hold"), "{text}");
+        assert!(resumes > 10, "{resumes}");
+    }
+
+    // One garbled `$$` dump is read again, not refused; a board set wrong says so twice and is.
+    #[test]
+    fn connect_reads_a_differing_dump_twice() {
+        let (mut d, fake, _clock, axes) = rig(GrblConfig::default());
+        fake.inner.lock().expect("lock").garble_dumps = 1;
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        let (mut d, fake, _clock, axes) = rig(GrblConfig::default());
+        fake.inner.lock().expect("lock").garble_dumps = 2;
+        let text = d
+            .connect([&axes[0], &axes[1]])
+            .expect_err("refused")
+            .to_string();
+        assert!(text.contains("$100=800.000"), "{text}");
+        let lines = fake.inner.lock().expect("lock").lines.clone();
+        assert_eq!(lines.iter().filter(|l| *l == "$$").count(), 2, "{lines:?}");
+    }
+
+    // A setting line refused once (garbled on the way) is written again after the read-back.
+    #[test]
+    fn setup_writes_a_refused_setting_line_again() {
+        let (r, lines) = setup_with_refused_lines(1);
+        assert_eq!(r.expect("setup"), vec!["$100=800.000".to_string()]);
+        let writes = lines.iter().filter(|l| *l == "$100=800.000").count();
+        assert_eq!(writes, 2, "{lines:?}");
+        // Nothing else was written: the other settings read back right.
+        assert_eq!(
+            lines
+                .iter()
+                .filter(|l| l.starts_with('$') && l.contains('='))
+                .count(),
+            2,
+            "{lines:?}"
+        );
+    }
+
+    // A board that refuses every write is refused after the last round, saying what differs
+    // and what GRBL answered.
+    #[test]
+    fn setup_gives_up_after_its_rounds_and_says_why() {
+        let (r, lines) = setup_with_refused_lines(u32::MAX);
+        let text = r.expect_err("refused").to_string();
+        assert!(
+            text.contains("3 times") && text.contains("$100") && text.contains("error:1"),
+            "{text}"
+        );
+        let writes = lines.iter().filter(|l| *l == "$100=800.000").count();
+        assert_eq!(writes as u32, SETUP_ROUNDS, "{lines:?}");
+    }
+
+    /// Streams 4000 usteps/s on level for 100 ticks of 20 ms (the fake follows); the jog lines
+    /// sent after tick 50 are answered `error:code`, `refused` of them. Returns the driver, the
+    /// fake and the first fault.
+    fn stream_with_refused_jogs(
+        code: u16,
+        refused: u32,
+    ) -> (GrblDriver<Fake>, Fake, Option<DriverError>) {
+        let (mut d, fake, clock, axes) = rig(GrblConfig::default());
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        for i in 0..100 {
+            let t = f64::from(i) * 0.02;
+            {
+                let mut s = fake.inner.lock().expect("lock");
+                s.mpos = [4000.0 * t / 800.0, 0.0];
+                if i == 50 {
+                    s.refuse_jogs = refused;
+                    s.refuse_code = Some(code);
+                }
+            }
+            if let Err(e) = d
+                .send_tick(moves([4000.0 * t, 0.0]))
+                .and_then(|()| d.finish_tick())
+            {
+                return (d, fake, Some(e));
+            }
+            clock.advance(Duration::from_millis(20));
+        }
+        (d, fake, None)
+    }
+
+    // One jog line GRBL refused between answered ones (a `$J=` that lost its `$` on the way is
+    // G-code in Jog, error:9) is warned and counted; the stream goes on to the newer targets.
+    #[test]
+    fn one_refused_jog_segment_is_counted_and_the_stream_goes_on() {
+        let (mut d, fake, fault) = stream_with_refused_jogs(9, 1);
+        assert!(fault.is_none(), "{fault:?}");
+        let c = d.counters();
+        assert_eq!(c.errors, 1, "{c:?}");
+        assert_eq!(c.dry_restarts, 0, "{c:?}");
+        let lines = fake.inner.lock().expect("lock").lines.clone();
+        let jogs: Vec<&String> = lines.iter().filter(|l| l.starts_with("$J=")).collect();
+        assert_eq!(jogs.len() as u64, c.segments_sent, "{c:?}");
+        // Segments went on after the refused one (at 1.0 s of 2.0 s, one per 0.1 s).
+        assert!(c.segments_sent >= 18, "{c:?}");
+        assert_eq!(d.take_report().map(|r| r.errors), Some(1));
+    }
+
+    // Two refused in a row is no longer noise: a driver sending bad lines faults at once.
+    #[test]
+    fn two_refused_jog_segments_in_a_row_are_a_fault() {
+        let (_d, _fake, fault) = stream_with_refused_jogs(9, 2);
+        let e = fault.expect("a fault");
+        let text = e.to_string();
+        assert!(matches!(e, DriverError::Controller(_)), "{e:?}");
+        assert!(
+            text.contains("2 jog segments in a row") && text.contains("error:9"),
+            "{text}"
+        );
+    }
+
+    // A target outside GRBL's soft limits is the travel set wrong: the first refusal faults.
+    #[test]
+    fn a_jog_outside_the_soft_limits_is_a_fault_at_once() {
+        let (_d, _fake, fault) = stream_with_refused_jogs(codes::TRAVEL_EXCEEDED, 1);
+        let e = fault.expect("a fault");
+        let text = e.to_string();
+        assert!(
+            text.contains("refused a jog segment") && text.contains("error:15"),
+            "{text}"
+        );
     }
 
     // A report with a digit changed on the line still parses; one that moves an axis further
