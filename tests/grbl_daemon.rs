@@ -6,7 +6,7 @@
 
 use super::{
     all_real_time, rates_text, refusals_within_bound, sim_clock_rates, sim_exe, sim_lock,
-    unparsed_within_bound, yield_firmware_thread,
+    simulator_symptom, unparsed_within_bound, yield_firmware_thread,
 };
 use crate::util::{SimController, files_ending, pty_lock, read_log, temp_dir};
 use daemon::logformat::Topic;
@@ -108,24 +108,6 @@ fn open_slave(path: &str) -> std::fs::File {
         .write(true)
         .open(path)
         .expect("open pty slave")
-}
-
-/// A fault the simulator causes even with its clock at real time, named (docs/controllers.md),
-/// or None:
-/// - the stepper frozen in Jog while the firmware still answers ("The simulator's clock":
-///   grbl-sim's status register is one global both its threads save and restore, which can
-///   leave the stepper interrupt disabled for good; read in its code);
-/// - queued motion dropped ("Lines garbled by the simulator": seen in CI's log at real time,
-///   GRBL's planner emptied short of its segments mid-run; the firmware drops queued motion
-///   only on a jog cancel or a reset, and the driver sends a jog cancel only when it stops).
-fn simulator_symptom(t: &str) -> Option<&'static str> {
-    if t.contains("GRBL stopped following") && t.contains("(state Jog") {
-        Some("a firmware's stepper froze in Jog")
-    } else if t.contains("GRBL dropped its queued motion") {
-        Some("a firmware dropped its queued motion")
-    } else {
-        None
-    }
 }
 
 /// The pty master as an owned descriptor for the firmware's standard input and output.

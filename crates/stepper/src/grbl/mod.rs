@@ -113,8 +113,9 @@ const PLANNER_BLOCKS: u16 = 15;
 /// docs/controllers.md, "Lines garbled by the simulator".
 pub const DROPPED_BLOCKS: u16 = 3;
 
-/// How far short of its last accepted segment GRBL must be for [`DROPPED_BLOCKS`], microsteps
-/// (the rounding of a target to GRBL's steps is under one).
+/// How far short of its last accepted segment GRBL must be for [`DROPPED_BLOCKS`], and for a
+/// board at rest off its plan (docs/controllers.md, "Lines garbled by the simulator"),
+/// microsteps (the rounding of a target to GRBL's steps is under one).
 pub const DROPPED_SHORT_USTEPS: f64 = 10.0;
 
 /// Rounds of writing and reading back that `platformd grbl-setup` makes before it gives up
@@ -477,8 +478,9 @@ pub struct GrblDriver<T: Transport> {
     sent_targets: VecDeque<[f64; 2]>,
     /// Target of the last jog segment GRBL accepted (`ok`), microsteps.
     last_accepted: Option<[f64; 2]>,
-    /// GRBL emptied a planner of queued jogs short of their end ([`DROPPED_BLOCKS`]).
-    dropped_motion: Option<String>,
+    /// Motion GRBL accepted and did not make ([`GrblDriver::check_dropped_motion`]): the
+    /// fault for the next health check.
+    dropped_motion: Option<DriverError>,
     /// The last report taken for garbled: (time, position), microsteps.
     rejected: Option<(f64, [f64; 2])>,
     counters: GrblCounters,
@@ -914,7 +916,7 @@ impl<T: Transport> GrblDriver<T> {
                     .clamp(-c.max_feed_correction, c.max_feed_correction);
                 self.feed_scale = 1.0 + corr;
             }
-            self.check_dropped_motion(status.buffer, pos);
+            self.check_dropped_motion(r.state, status.buffer, pos);
             // Stall: the position frozen for stall_s while the targets moved.
             match self.last_moved {
                 Some((_, p)) if (pos[0] - p[0]).abs() < 1.5 && (pos[1] - p[1]).abs() < 1.5 => {}
@@ -1414,41 +1416,72 @@ impl<T: Transport> GrblDriver<T> {
         Ok(())
     }
 
-    /// Notes a planner that went from [`DROPPED_BLOCKS`] or more queued jogs to none between two
-    /// reports with GRBL short of the last segment it accepted: the queued motion was dropped
-    /// (see [`DROPPED_BLOCKS`]). Called with each report while streaming, before it becomes
-    /// `last_status`.
-    fn check_dropped_motion(&mut self, buffer: Option<BufferState>, pos: [f64; 2]) {
+    /// Notes motion GRBL accepted and did not make, in two forms (a fault at the next health
+    /// check). A planner that went from [`DROPPED_BLOCKS`] or more queued jogs to none between
+    /// two reports with GRBL short of the last segment it accepted: the queued motion was
+    /// dropped. And GRBL at rest (`Idle`, its planner empty, no line of ours unanswered) in two
+    /// reports in a row at the same position, away from the last segment it accepted: GRBL plans
+    /// each jog from where its plan ended, so at rest it stands at the last accepted target to
+    /// within a step, and a board that does not has lost count of its own steps or ran a line
+    /// changed on the way; either way the next absolute target would be made from a position
+    /// that is not the reported one. Called with each report while streaming, before it
+    /// becomes `last_status`.
+    fn check_dropped_motion(
+        &mut self,
+        state: GrblState,
+        buffer: Option<BufferState>,
+        pos: [f64; 2],
+    ) {
         let queued = |b: Option<BufferState>| {
             b.map(|b| PLANNER_BLOCKS.saturating_sub(b.planner_blocks_free))
         };
-        let (Some(before), Some(0), Some(end)) = (
-            queued(self.last_status.and_then(|s| s.buffer)),
-            queued(buffer),
-            self.last_accepted,
-        ) else {
+        if self.dry_restart.is_some() || self.dropped_motion.is_some() {
+            return;
+        }
+        let (Some(0), Some(end)) = (queued(buffer), self.last_accepted) else {
             return;
         };
         let short = [(end[0] - pos[0]).abs(), (end[1] - pos[1]).abs()];
-        if before >= DROPPED_BLOCKS
-            && self.dry_restart.is_none()
-            && short.iter().any(|s| *s > DROPPED_SHORT_USTEPS)
-            && self.dropped_motion.is_none()
+        if short.iter().all(|s| *s <= DROPPED_SHORT_USTEPS) {
+            return;
+        }
+        let at_rest = |state: GrblState, buffer: Option<BufferState>, in_flight: usize| {
+            state == GrblState::Idle && queued(buffer) == Some(0) && in_flight == 0
+        };
+        let before = self.last_status;
+        if at_rest(state, buffer, self.counter.bytes())
+            && before.is_some_and(|b| {
+                at_rest(b.state, b.buffer, b.in_flight_bytes)
+                    && (b.position_usteps[0] - pos[0]).abs() < 1.5
+                    && (b.position_usteps[1] - pos[1]).abs() < 1.5
+            })
         {
-            self.dropped_motion = Some(format!(
+            self.dropped_motion = Some(DriverError::Dead(format!(
+                "GRBL came to rest off its plan: Idle with nothing queued, {:.0} and {:.0} \
+                 microsteps from the last jog target it accepted (at rest GRBL stands at that \
+                 target: it lost count of its steps or ran a line changed on the way)",
+                short[0], short[1]
+            )));
+            return;
+        }
+        let Some(before) = queued(before.and_then(|s| s.buffer)) else {
+            return;
+        };
+        if before >= DROPPED_BLOCKS {
+            self.dropped_motion = Some(DriverError::Controller(format!(
                 "GRBL dropped its queued motion: its planner went from {before} queued jog \
                  segments to none between two reports, {:.0} and {:.0} microsteps short of the \
                  last segment it accepted (only a jog cancel or a reset drops queued motion, and \
                  a run sends neither)",
                 short[0], short[1]
-            ));
+            )));
         }
     }
 
     /// Dead line, lag bound and stall.
     fn check_health(&mut self, now: f64) -> Result<(), DriverError> {
-        if let Some(why) = self.dropped_motion.take() {
-            return Err(DriverError::Controller(why));
+        if let Some(e) = self.dropped_motion.take() {
+            return Err(e);
         }
         let c = &self.config;
         let silent = now - self.last_report_s;
@@ -1966,8 +1999,9 @@ mod tests {
             lines.contains(&"G92 X200.000 Y37.500".to_string()),
             "{lines:?}"
         );
-        // Targets move at 5 mm/s (4000 usteps/s) on level; the fake never moves: the stall
-        // (or the lag bound) must end the stream within stall_s + lead_s + a little.
+        // Targets move at 5 mm/s (4000 usteps/s) on level; the fake never moves and says Idle:
+        // the board at rest off its plan, the stall or the lag bound must end the stream
+        // within stall_s + lead_s + a little.
         let start = clock.now();
         let mut err = None;
         for i in 0..500 {
@@ -2199,6 +2233,64 @@ mod tests {
         assert!(text.contains("dropped its queued motion"), "{text}");
         let none = stream_then_empty_planner(4.9);
         assert!(none.is_none(), "{none:?}");
+    }
+
+    /// Streams as [`stream_then_empty_planner`] for 50 ticks, then GRBL runs its planner out
+    /// one block per tick (`Jog`, the feed falling, as it decelerates to the end of its queue)
+    /// and rests `Idle` at `rest_mm` for 30 more ticks, with its last line unanswered where
+    /// `unanswered`. Returns the first fault.
+    fn stream_then_rest(rest_mm: f64, unanswered: bool) -> Option<DriverError> {
+        let (mut d, fake, clock, axes) = rig(GrblConfig::default());
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        for i in 0..80u16 {
+            let t = f64::from(i) * 0.02;
+            {
+                let mut s = fake.inner.lock().expect("lock");
+                let free = (11 + i.saturating_sub(49)).min(15);
+                s.blocks_free = Some(free);
+                s.state = (free < 15).then_some("Jog");
+                s.mpos = if i < 50 {
+                    [4000.0 * t / 800.0, 0.0]
+                } else {
+                    [rest_mm, 0.0]
+                };
+                // The last segments (ticks 45-49) go unanswered.
+                s.silent = unanswered && i >= 45;
+            }
+            let target = 4000.0 * t.min(0.98);
+            if let Err(e) = d
+                .send_tick(moves([target, 0.0]))
+                .and_then(|()| d.finish_tick())
+            {
+                return Some(e);
+            }
+            clock.advance(Duration::from_millis(20));
+        }
+        None
+    }
+
+    // GRBL ran its queue out slowly and rests 0.3 mm (240 microsteps) short of the last
+    // segment it accepted (seen on grbl-sim in CI, 2026-12-15: 215 microsteps, the stall fault
+    // a second later): named at once. At that segment's target, or with a line of ours still
+    // unanswered (GRBL may not have parsed it yet): no fault.
+    #[test]
+    fn a_board_at_rest_off_its_last_accepted_target_is_a_fault() {
+        let e = stream_then_rest(4.6, false).expect("a fault");
+        let text = e.to_string();
+        assert!(matches!(e, DriverError::Dead(_)), "{e:?}");
+        assert!(
+            text.contains("came to rest off its plan") && text.contains("240 and 0 microsteps"),
+            "{text}"
+        );
+        let at_target = stream_then_rest(4.9, false);
+        assert!(at_target.is_none(), "{at_target:?}");
+        let unanswered = stream_then_rest(4.6, true);
+        assert!(
+            !unanswered
+                .as_ref()
+                .is_some_and(|e| e.to_string().contains("came to rest")),
+            "{unanswered:?}"
+        );
     }
 
     /// A board whose `$100` is GRBL's default (250 steps/mm, not 800), and whose first
