@@ -2191,25 +2191,15 @@ mod tests {
         assert!((5.4..=5.8).contains(&at_s), "fault at {at_s} s: {text}");
     }
 
-    /// Streams 4000 usteps/s on level (the fake at the newest target, 4 segments queued) for
-    /// 50 ticks of 20 ms, to 4.9 mm; then the planner reads empty, with the fake at
-    /// `at_tick_50_mm`, for 30 more. Returns the first fault.
-    fn stream_then_empty_planner(at_tick_50_mm: f64) -> Option<DriverError> {
+    /// Streams a level target rising at 4000 usteps/s (5 mm/s) that stops at tick 49 (4.9 mm,
+    /// 3920 usteps), for 80 ticks of 20 ms, with the fake set by `board(tick, fake)` before
+    /// each tick. Returns the first fault.
+    fn stream_level_then(board: impl Fn(u16, &mut FakeState)) -> Option<DriverError> {
         let (mut d, fake, clock, axes) = rig(GrblConfig::default());
         d.connect([&axes[0], &axes[1]]).expect("connect");
-        for i in 0..80 {
+        for i in 0..80u16 {
             let t = f64::from(i) * 0.02;
-            {
-                let mut s = fake.inner.lock().expect("lock");
-                if i < 50 {
-                    s.mpos = [4000.0 * t / 800.0, 0.0];
-                    s.blocks_free = Some(11);
-                } else {
-                    s.mpos = [at_tick_50_mm, 0.0];
-                    s.blocks_free = Some(15);
-                }
-            }
-            // Targets stop at tick 50: nothing more is sent once the planner is empty.
+            board(i, &mut fake.inner.lock().expect("lock"));
             let target = 4000.0 * t.min(0.98);
             if let Err(e) = d
                 .send_tick(moves([target, 0.0]))
@@ -2220,6 +2210,21 @@ mod tests {
             clock.advance(Duration::from_millis(20));
         }
         None
+    }
+
+    /// The fake at the newest target with 4 segments queued for 50 ticks, to 4.9 mm; then the
+    /// planner reads empty, with the fake at `at_tick_50_mm`, for 30 more (nothing more is sent
+    /// once the targets stop). Returns the first fault.
+    fn stream_then_empty_planner(at_tick_50_mm: f64) -> Option<DriverError> {
+        stream_level_then(|i, s| {
+            if i < 50 {
+                s.mpos = [4000.0 * f64::from(i) * 0.02 / 800.0, 0.0];
+                s.blocks_free = Some(11);
+            } else {
+                s.mpos = [at_tick_50_mm, 0.0];
+                s.blocks_free = Some(15);
+            }
+        })
     }
 
     // Four queued segments gone between two reports with GRBL 1.6 mm short of the last one it
@@ -2235,38 +2240,22 @@ mod tests {
         assert!(none.is_none(), "{none:?}");
     }
 
-    /// Streams as [`stream_then_empty_planner`] for 50 ticks, then GRBL runs its planner out
-    /// one block per tick (`Jog`, the feed falling, as it decelerates to the end of its queue)
-    /// and rests `Idle` at `rest_mm` for 30 more ticks, with its last line unanswered where
+    /// As [`stream_then_empty_planner`] for 50 ticks, then GRBL runs its planner out one block
+    /// per tick (`Jog`, as it decelerates to the end of its queue) and rests `Idle` at
+    /// `rest_mm` for 30 more ticks, with its last lines (ticks 45-49) unanswered where
     /// `unanswered`. Returns the first fault.
     fn stream_then_rest(rest_mm: f64, unanswered: bool) -> Option<DriverError> {
-        let (mut d, fake, clock, axes) = rig(GrblConfig::default());
-        d.connect([&axes[0], &axes[1]]).expect("connect");
-        for i in 0..80u16 {
-            let t = f64::from(i) * 0.02;
-            {
-                let mut s = fake.inner.lock().expect("lock");
-                let free = (11 + i.saturating_sub(49)).min(15);
-                s.blocks_free = Some(free);
-                s.state = (free < 15).then_some("Jog");
-                s.mpos = if i < 50 {
-                    [4000.0 * t / 800.0, 0.0]
-                } else {
-                    [rest_mm, 0.0]
-                };
-                // The last segments (ticks 45-49) go unanswered.
-                s.silent = unanswered && i >= 45;
-            }
-            let target = 4000.0 * t.min(0.98);
-            if let Err(e) = d
-                .send_tick(moves([target, 0.0]))
-                .and_then(|()| d.finish_tick())
-            {
-                return Some(e);
-            }
-            clock.advance(Duration::from_millis(20));
-        }
-        None
+        stream_level_then(|i, s| {
+            let free = (11 + i.saturating_sub(49)).min(15);
+            s.blocks_free = Some(free);
+            s.state = (free < 15).then_some("Jog");
+            s.mpos = if i < 50 {
+                [4000.0 * f64::from(i) * 0.02 / 800.0, 0.0]
+            } else {
+                [rest_mm, 0.0]
+            };
+            s.silent = unanswered && i >= 45;
+        })
     }
 
     // GRBL ran its queue out slowly and rests 0.3 mm (240 microsteps) short of the last
