@@ -23,6 +23,10 @@ use stepper::transport::SerialTransport;
 
 mod grbl_daemon;
 
+mod util;
+
+use crate::util::{pty_lock, temp_dir};
+
 /// A fault the simulator causes even with its clock at real time, named (docs/controllers.md),
 /// or None:
 /// - the stepper frozen in Jog while the firmware still answers ("The simulator's clock":
@@ -45,10 +49,6 @@ pub(crate) fn simulator_symptom(t: &str) -> Option<&'static str> {
         None
     }
 }
-
-mod util;
-
-use crate::util::{pty_lock, temp_dir};
 
 static SIM_LOCK: Mutex<()> = Mutex::new(());
 

@@ -240,9 +240,10 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
         );
         let why = symptom.unwrap_or("the firmware fell behind real time");
         if attempt == 3 {
-            // Three starved firmwares in a row: the daemon faulted cleanly each time (exit 3,
-            // the board's emergency stop confirmed), which is what it must do; the run itself
-            // could not be judged. Said plainly.
+            // Three faults the simulator caused in a row (a starved firmware, or one of its
+            // named symptoms): the daemon faulted cleanly each time (exit 3, the board's
+            // emergency stop confirmed), which is what it must do; the run itself could not be
+            // judged. Said plainly.
             eprintln!(
                 "SEEN: three runs ended in a fault the simulator causes (the last: {why}, \
                  {rates}); the daemon faulted cleanly each time, the run was not judged\n{t}"

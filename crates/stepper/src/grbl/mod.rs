@@ -53,8 +53,10 @@
 //! Faults ([`DriverError`], each ends a run with exit 3): `ALARM:N` or `error:N`
 //! ([`DriverError::Controller`], named with its meaning from [`codes`]), no status report
 //! within [`GrblConfig::dead_after_s`], a lag beyond [`GrblConfig::max_lag_s`], a position
-//! frozen for [`GrblConfig::stall_s`] while the targets move ([`DriverError::Dead`]), a banner
-//! in mid-run (the board reset itself). Not a fault: `error:8` to a jog segment, where GRBL's
+//! frozen for [`GrblConfig::stall_s`] while the targets move ([`DriverError::Dead`]), motion
+//! GRBL accepted and did not make (queued jogs dropped, [`DROPPED_BLOCKS`]; at rest away from
+//! the last accepted target, [`DROPPED_SHORT_USTEPS`]), a banner in mid-run (the board reset
+//! itself). Not a fault: `error:8` to a jog segment, where GRBL's
 //! planner ran dry as the segment arrived and it runs its queue as a cycle; the stream is held
 //! until GRBL is idle again (a dry restart, bounded by [`GrblConfig::stop_timeout_s`]); and one
 //! refused jog segment between two answered ones, a line garbled on the way
@@ -117,6 +119,11 @@ pub const DROPPED_BLOCKS: u16 = 3;
 /// board at rest off its plan (docs/controllers.md, "Lines garbled by the simulator"),
 /// microsteps (the rounding of a target to GRBL's steps is under one).
 pub const DROPPED_SHORT_USTEPS: f64 = 10.0;
+
+/// Jog targets awaiting an answer that the driver keeps, to know the target of each `ok`
+/// (GRBL's 128-byte buffer holds three or four jog lines; the rest of a longer queue would be
+/// left untracked rather than allocated for in the stream).
+const SENT_TARGETS_MAX: usize = 16;
 
 /// Rounds of writing and reading back that `platformd grbl-setup` makes before it gives up
 /// ([`GrblDriver::setup`]).
@@ -544,7 +551,7 @@ impl<T: Transport> GrblDriver<T> {
             last_moved: None,
             dry_restart: None,
             refused_in_row: 0,
-            sent_targets: VecDeque::with_capacity(16),
+            sent_targets: VecDeque::with_capacity(SENT_TARGETS_MAX),
             last_accepted: None,
             dropped_motion: None,
             rejected: None,
@@ -1363,7 +1370,7 @@ impl<T: Transport> GrblDriver<T> {
         );
         self.transport.send(self.line.as_bytes())?;
         self.counter.sent(len);
-        if self.sent_targets.len() < self.sent_targets.capacity() {
+        if self.sent_targets.len() < SENT_TARGETS_MAX {
             self.sent_targets.push_back(target);
         }
         self.counters.segments_sent += 1;
