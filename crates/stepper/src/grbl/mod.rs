@@ -125,6 +125,13 @@ pub const DROPPED_SHORT_USTEPS: f64 = 10.0;
 /// left untracked rather than allocated for in the stream).
 const SENT_TARGETS_MAX: usize = 16;
 
+/// GRBL's serial receive buffer on an Uno, bytes (`Bf:..,128` when it is empty).
+const RX_BUFFER_BYTES: u16 = 128;
+
+/// How long after a stop a line counted in flight, with GRBL's receive buffer empty, is taken
+/// for one whose answer was lost (a garbled `ok`), s: a line takes 3 ms at 115200 baud.
+const LOST_ANSWER_S: f64 = 0.2;
+
 /// Rounds of writing and reading back that `platformd grbl-setup` makes before it gives up
 /// ([`GrblDriver::setup`]).
 pub const SETUP_ROUNDS: u32 = 3;
@@ -1736,6 +1743,7 @@ impl<T: Transport> Driver for GrblDriver<T> {
         }
         self.transport.send(&[FEED_HOLD])?;
         self.transport.send(&[JOG_CANCEL])?;
+        let stop_sent_s = self.now_s();
         let wait = SettleWait {
             goal: "come to rest",
             after: "a feed hold and jog cancel",
@@ -1746,7 +1754,15 @@ impl<T: Transport> Driver for GrblDriver<T> {
             refused: None,
         };
         self.settle(&wait, |d, reported| {
-            if !reported || d.counter.lines() != 0 {
+            // A line counted in flight holds the wait until answered, unless GRBL's receive
+            // buffer reads empty well after the stop (any line sent before it has arrived by
+            // then): its answer was lost on the way, and waiting for it would never end.
+            let unanswered = d.counter.lines() != 0
+                && !(d.now_s() - stop_sent_s >= LOST_ANSWER_S
+                    && d.last_status
+                        .and_then(|s| s.buffer)
+                        .is_some_and(|b| b.rx_bytes_free >= RX_BUFFER_BYTES));
+            if !reported || unanswered {
                 return Ok(false);
             }
             match d.last_status.map(|s| s.state).or(d.state_seen) {
@@ -1874,6 +1890,8 @@ mod tests {
         sleep_requested: bool,
         /// Free planner blocks the reports give (None: 15, empty).
         blocks_free: Option<u16>,
+        /// Jog lines still to take without their `ok` reaching the driver (lost on the line).
+        lose_oks: u32,
         /// The next status report gives this position instead (a report garbled on the line).
         glitch: Option<[f64; 2]>,
         lines: Vec<String>,
@@ -1945,6 +1963,8 @@ mod tests {
                             s.refuse_jogs -= 1;
                             let e = format!("error:{}\r\n", s.refuse_code.unwrap_or(8));
                             s.out.extend_from_slice(e.as_bytes());
+                        } else if s.lose_oks > 0 && l.starts_with("$J=") {
+                            s.lose_oks -= 1;
                         } else if !(s.silent && l.starts_with("$J=")) {
                             s.out.extend_from_slice(b"ok\r\n");
                         }
@@ -2301,6 +2321,26 @@ mod tests {
         let r = d.setup([&axes[0], &axes[1]]);
         let lines = fake.inner.lock().expect("lock").lines.clone();
         (r, lines)
+    }
+
+    // A jog's `ok` lost on the line leaves a line counted in flight for good. With GRBL at rest
+    // and its receive buffer empty, a stop no longer waits for that answer (it waited until
+    // stop_timeout_s and was not confirmed: seen on grbl-sim in CI, 2026-12-15, at the park).
+    #[test]
+    fn a_stop_is_confirmed_after_a_lost_ok() {
+        let (mut d, fake, clock, axes) = rig(GrblConfig::default());
+        d.connect([&axes[0], &axes[1]]).expect("connect");
+        fake.inner.lock().expect("lock").lose_oks = 1;
+        for i in 0..40u16 {
+            let t = f64::from(i) * 0.02;
+            fake.inner.lock().expect("lock").mpos = [4000.0 * t.min(0.3) / 800.0, 0.0];
+            d.send_tick(moves([4000.0 * t.min(0.3), 0.0]))
+                .and_then(|()| d.finish_tick())
+                .expect("streams");
+            clock.advance(Duration::from_millis(20));
+        }
+        assert!(d.in_flight_bytes() > 0, "the lost ok's line is counted");
+        d.stop().expect("stop confirmed");
     }
 
     /// A connected board left in `Hold:0` (a feed hold after the axes had stopped) that ignores
