@@ -51,19 +51,20 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn steady_state_ticks_do_not_allocate() {
-    use daemon::axes::PerController;
     use daemon::config::Config;
-    use daemon::log::{Logger, Phase, RunInfo};
-    use daemon::runner::{Peers, Runner, StopFlags, open_drivers};
+    use daemon::log::{Logger, RunInfo};
+    use daemon::options::StopFlags;
+    use daemon::runner::{Peers, Runner, open_drivers};
     use daemon::setup::Setup;
     use daemon::sim::Simulation;
+    use format::Phase;
+    use format::axes::PerController;
     use stepper::clock::ManualClock;
 
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let profile =
-        daemon::profile::Profile::load(&root.join("configs/storm.toml")).expect("profile");
+    let profile = plan::profile::Profile::load(&root.join("configs/storm.toml")).expect("profile");
     let config = Config::builtin();
-    let plan = daemon::run_plan::RunPlan::new(profile, config.platform.clone()).expect("plan");
+    let plan = plan::run_plan::RunPlan::new(profile, config.platform.clone()).expect("plan");
     let setup = Setup::new(&config).expect("setup");
     let clock = ManualClock::new();
     let sim = Simulation::start(

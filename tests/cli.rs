@@ -86,7 +86,7 @@ fn synth_writes_the_documented_header_and_rows() {
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some(daemon::synth_cmd::HEADER));
+    assert_eq!(lines.next(), Some(offline::synth::HEADER));
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 10);
     assert!(rows[0].starts_with("0,") && rows[9].starts_with("1.8,"));

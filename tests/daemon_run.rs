@@ -2,7 +2,7 @@
 //! pseudo-terminal loopback, read back from its MCAP log.
 
 use crate::util::{LogContents, files_ending, platformd_bin, read_log, temp_dir, workspace_root};
-use daemon::logformat::Topic;
+use format::Topic;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -176,7 +176,7 @@ fn fast_simulated_run_logs_everything_and_reproduces_from_its_log() {
     // The log alone reproduces the motion: re-plan from the profile text in its metadata and
     // evaluate at each logged sea time.
     let profile_text = &log.metadata["profile"]["text"];
-    let profile = daemon::profile::Profile::parse(Path::new("from-log.toml"), profile_text)
+    let profile = plan::profile::Profile::parse(Path::new("from-log.toml"), profile_text)
         .expect("logged profile parses");
     let components = wave::Components::plan(&profile.model).expect("plans");
     let mut eval = wave::Evaluator::new(&components);

@@ -15,7 +15,7 @@ use crate::util::workspace_root;
 use crate::util::{
     LogContents, SimController, files_ending, platformd_bin, pty_lock, read_log, temp_dir,
 };
-use daemon::axes::ControllerId;
+use format::axes::ControllerId;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::Arc;
@@ -142,14 +142,14 @@ fn the_log(dir: &Path) -> LogContents {
 
 /// Log time of the first event containing `needle`, s.
 fn event_time(log: &LogContents, needle: &str) -> Option<f64> {
-    log.topic(daemon::logformat::Topic::Events)
+    log.topic(format::Topic::Events)
         .find(|m| m.json["message"].as_str().unwrap_or("").contains(needle))
         .map(|m| m.log_time_ns as f64 * 1e-9)
 }
 
 /// Log time of the summary (the last event, written when the fault is acted on), s.
 fn summary_time(log: &LogContents) -> f64 {
-    log.topic(daemon::logformat::Topic::Events)
+    log.topic(format::Topic::Events)
         .last()
         .expect("events")
         .log_time_ns as f64
@@ -157,7 +157,7 @@ fn summary_time(log: &LogContents) -> f64 {
 }
 
 fn last_tick_time(log: &LogContents, before_s: f64) -> f64 {
-    log.topic(daemon::logformat::Topic::Tick)
+    log.topic(format::Topic::Tick)
         .map(|m| m.log_time_ns as f64 * 1e-9)
         .filter(|&t| t < before_s)
         .last()
@@ -227,7 +227,7 @@ fn fault_table_frozen_and_killed_controllers() {
             // The fault is the fault_after-th (3rd) failed tick in a row; the two before it
             // are warnings. (An earlier warning may be a loaded machine's late reply.)
             let missed: Vec<f64> = log
-                .topic(daemon::logformat::Topic::Events)
+                .topic(format::Topic::Events)
                 .filter(|m| {
                     m.json["message"]
                         .as_str()
@@ -413,10 +413,10 @@ fn fault_table_not_at_neutral() {
     use daemon::setup::Setup;
     use stepper::clock::ManualClock;
     let _pty = pty_lock();
-    let profile = daemon::profile::Profile::load(&workspace_root().join("configs/calm.toml"))
-        .expect("profile");
+    let profile =
+        plan::profile::Profile::load(&workspace_root().join("configs/calm.toml")).expect("profile");
     let config = Config::builtin();
-    let plan = daemon::run_plan::RunPlan::new(profile, config.platform.clone()).expect("plan");
+    let plan = plan::run_plan::RunPlan::new(profile, config.platform.clone()).expect("plan");
     let mut setup = Setup::new(&config).expect("setup");
     setup.homing = daemon::homing::Homing::none();
     let clock = ManualClock::new();
@@ -434,7 +434,7 @@ fn fault_table_not_at_neutral() {
         drivers,
         clock,
         logger.sender().clone(),
-        Arc::new(daemon::runner::StopFlags::default()),
+        Arc::new(daemon::options::StopFlags::default()),
         Some(1.0),
     )
     .expect("connect");
@@ -442,7 +442,7 @@ fn fault_table_not_at_neutral() {
     let text = summary.ending.to_string();
     assert_eq!(summary.ending.exit_status().code(), 3, "{text}");
     assert!(
-        text.contains("move-to-start did not end at neutral"),
+        text.contains("move_to_start did not end at neutral"),
         "{text}"
     );
     drop(logger.finish());
@@ -450,7 +450,7 @@ fn fault_table_not_at_neutral() {
     // When the planners came to rest on neutral: the first tick whose command is neutral for
     // good (the lift's), and the fault.
     let cmds: Vec<(f64, i64)> = log
-        .topic(daemon::logformat::Topic::PlatformCommand)
+        .topic(format::Topic::PlatformCommand)
         .map(|m| {
             (
                 m.log_time_ns as f64 * 1e-9,

@@ -9,7 +9,7 @@ use super::{
     simulator_symptom, unparsed_within_bound, yield_firmware_thread,
 };
 use crate::util::{SimController, files_ending, pty_lock, read_log, temp_dir};
-use daemon::logformat::Topic;
+use format::Topic;
 use serialport::{SerialPort, TTYPort};
 use std::io::Write;
 use std::path::{Path, PathBuf};

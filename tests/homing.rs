@@ -6,10 +6,10 @@
 
 use crate::util::{LogContents, workspace_root};
 use crate::util::{audit_logs_in, files_ending, platformd_bin, pty_lock, read_log, temp_dir};
-use daemon::axes::{AxisId, ControllerId};
 use daemon::config::Config;
-use daemon::log::Phase;
 use daemon::setup::Setup;
+use format::Phase;
+use format::axes::{AxisId, ControllerId};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::Arc;
@@ -43,19 +43,19 @@ fn the_log(dir: &Path) -> LogContents {
 }
 
 fn events(log: &LogContents) -> Vec<String> {
-    log.topic(daemon::logformat::Topic::Events)
+    log.topic(format::Topic::Events)
         .map(|m| m.json["message"].as_str().unwrap_or("").to_owned())
         .collect()
 }
 
 fn phases(log: &LogContents) -> Vec<String> {
-    log.topic(daemon::logformat::Topic::PlatformTarget)
+    log.topic(format::Topic::PlatformTarget)
         .map(|m| m.json["phase"].as_str().unwrap_or("").to_owned())
         .collect()
 }
 
 fn feedback(log: &LogContents, a: AxisId) -> Vec<i64> {
-    log.topic(daemon::logformat::Topic::PlatformFeedback)
+    log.topic(format::Topic::PlatformFeedback)
         .map(|m| m.json[a.name()]["usteps"].as_i64().expect("usteps"))
         .collect()
 }
@@ -237,11 +237,11 @@ fn a_grbl_controller_cannot_home_and_is_refused_at_setup() {
 #[test]
 fn homing_makes_a_wrong_counter_true_before_the_motion() {
     let _pty = pty_lock();
-    let profile = daemon::profile::Profile::load(&workspace_root().join("configs/calm.toml"))
-        .expect("profile");
+    let profile =
+        plan::profile::Profile::load(&workspace_root().join("configs/calm.toml")).expect("profile");
     let mut config = Config::builtin();
     config.ramp_s = 1.0;
-    let plan = daemon::run_plan::RunPlan::new(profile, config.platform.clone()).expect("plan");
+    let plan = plan::run_plan::RunPlan::new(profile, config.platform.clone()).expect("plan");
     let setup = Setup::new(&config).expect("setup");
     let clock = ManualClock::new();
     // Counters read 3000 microsteps above where the axes are (rotary: not homed, left true).
@@ -258,7 +258,7 @@ fn homing_makes_a_wrong_counter_true_before_the_motion() {
         drivers,
         clock,
         logger.sender().clone(),
-        Arc::new(daemon::runner::StopFlags::default()),
+        Arc::new(daemon::options::StopFlags::default()),
         Some(1.0),
     )
     .expect("connect");

@@ -4,7 +4,7 @@
 //! decodes their binary message frames with the log's own decoder, and stops the run.
 
 use crate::util::{files_ending, platformd_bin, pty_lock, read_log, temp_dir, workspace_root};
-use daemon::logformat::{Message, Topic};
+use format::{Message, Topic};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
@@ -249,7 +249,7 @@ fn a_foxglove_client_subscribes_and_decodes_live_messages() {
             panic!("not a scene")
         };
         let ids: Vec<&str> = s.entities.iter().map(|e| e.id.as_str()).collect();
-        assert_eq!(ids, daemon::scene::ENTITIES);
+        assert_eq!(ids, format::scene::ENTITIES);
     }
     let events: Vec<String> = got[&Topic::Events]
         .iter()
@@ -421,7 +421,7 @@ fn the_foxglove_layout_names_real_topics_and_fields() {
     let layout: Value = serde_json::from_str(&text).expect("layout is JSON");
     let panels = layout["configById"].as_object().expect("configById");
     // A message of each per-tick topic, from the log format itself.
-    let record = daemon::log::TickRecord::default();
+    let record = format::TickRecord::default();
     let sample: BTreeMap<&str, Value> = [
         (
             "/platform/target",
@@ -455,7 +455,7 @@ fn the_foxglove_layout_names_real_topics_and_fields() {
             plotted.insert(path.to_owned());
         }
     }
-    for a in daemon::axes::AxisId::ALL {
+    for a in format::axes::AxisId::ALL {
         for t in ["target", "command", "feedback"] {
             let p = format!("/platform/{t}.{}.position", a.name());
             assert!(plotted.contains(&p), "{p} is plotted");

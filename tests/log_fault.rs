@@ -80,15 +80,15 @@ fn a_full_log_disk_ramps_out_parks_disables_and_exits_4() {
     let partial = files_ending(&disk.0, ".mcap.partial");
     assert_eq!(partial.len(), 1, "{partial:?}");
     let log = read_log(&partial[0], true);
-    assert!(log.topic(daemon::logformat::Topic::PlatformCommand).count() > 100);
+    assert!(log.topic(format::Topic::PlatformCommand).count() > 100);
     // The fault table's row (docs/daemon.md): how much sea time the disk held, and what was
     // lost after the failure (the ramp-out and the park, which went on without a record).
     let last_s = log
-        .topic(daemon::logformat::Topic::PlatformTarget)
+        .topic(format::Topic::PlatformTarget)
         .last()
         .map_or(0.0, |m| m.log_time_ns as f64 * 1e-9);
     let first_s = log
-        .topic(daemon::logformat::Topic::PlatformTarget)
+        .topic(format::Topic::PlatformTarget)
         .next()
         .map_or(0.0, |m| m.log_time_ns as f64 * 1e-9);
     let lost = stdout

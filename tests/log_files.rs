@@ -4,7 +4,7 @@
 //! the JSON Schema in its own file.
 
 use crate::util::{files_ending, platformd_bin, read_log, temp_dir, workspace_root};
-use daemon::logformat::{
+use format::{
     ATTACHMENT_PLAN, METADATA_PLATFORM, METADATA_PROFILE, METADATA_RECOVERED, METADATA_RUN,
     Message, RunMetadata, Topic,
 };
@@ -545,9 +545,9 @@ fn check_schema(schema: &Value, at: &str) {
 #[test]
 fn schema_validator_catches_extra_missing_and_out_of_range_fields() {
     let schema = Topic::Events.schema();
-    let ok: Value = serde_json::to_value(daemon::logformat::EventMsg::new(
+    let ok: Value = serde_json::to_value(format::EventMsg::new(
         1_999_999_999,
-        daemon::log::Level::Info,
+        format::Level::Info,
         "hi",
     ))
     .expect("json");
@@ -593,11 +593,8 @@ fn every_message_matches_its_schema() {
             .schema
             .as_ref()
             .expect("every channel has a schema");
-        assert_eq!(schema.encoding, daemon::logformat::SCHEMA_ENCODING);
-        assert_eq!(
-            m.channel.message_encoding,
-            daemon::logformat::MESSAGE_ENCODING
-        );
+        assert_eq!(schema.encoding, format::SCHEMA_ENCODING);
+        assert_eq!(m.channel.message_encoding, format::MESSAGE_ENCODING);
         let s = schemas.entry(schema.name.clone()).or_insert_with(|| {
             let s: Value = serde_json::from_slice(&schema.data).expect("schema is JSON");
             check_schema(&s, &schema.name);

@@ -3,9 +3,9 @@
 //! planning of whatever is accepted do not panic either.
 
 use daemon::config::Config;
-use daemon::profile::Profile;
-use daemon::run_plan::RunPlan;
 use daemon::setup::Setup;
+use plan::profile::Profile;
+use plan::run_plan::RunPlan;
 use proptest::prelude::*;
 use std::path::Path;
 

@@ -2,12 +2,12 @@
 //! closed forms of the model, never against their own output.
 
 use crate::util::temp_dir;
-use daemon::platform::Platform;
-use daemon::profile::Profile;
-use daemon::run_plan::RunPlan;
 use offline::amplitude::{AmplitudeEstimate, model_average_amplitudes};
 use offline::figures::{self, Figure};
 use offline::sweep::{BASE_PROFILE_TOML, base_profile, sweep};
+use plan::platform::Platform;
+use plan::profile::Profile;
+use plan::run_plan::RunPlan;
 use std::f64::consts::PI;
 use wave::{Band, Components, Dof, ModelConfig, Spectrum};
 
@@ -190,7 +190,7 @@ fn fig6_to_9_are_the_grade_amplitudes() {
 #[test]
 fn figures_writes_every_file() {
     let dir = temp_dir("offline_figures");
-    offline::figures::run(&offline::FiguresArgs {
+    offline::figures::run(&offline::FiguresOptions {
         out: dir.clone(),
         grades: offline::GradeTable::Wmo,
     })
@@ -332,7 +332,7 @@ fn refused_combination_is_a_row() {
 fn simulated_log(name: &str) -> std::path::PathBuf {
     let _pty = crate::util::pty_lock();
     let dir = temp_dir(name);
-    let opts = daemon::runner::RunOptions {
+    let opts = daemon::options::RunOptions {
         profile: crate::util::workspace_root().join("configs/paper-example.toml"),
         simulate: true,
         fast: true,
@@ -342,7 +342,7 @@ fn simulated_log(name: &str) -> std::path::PathBuf {
     };
     let outcome = daemon::runner::run(
         &opts,
-        std::sync::Arc::new(daemon::runner::StopFlags::default()),
+        std::sync::Arc::new(daemon::options::StopFlags::default()),
     )
     .expect("simulated run");
     assert_eq!(outcome.exit().code(), 0, "{}", outcome.summary.ending);
@@ -374,7 +374,7 @@ const REPORT_FILES: [&str; 15] = [
 fn report_of_a_simulated_run() {
     let log = simulated_log("offline_report");
     let out = log.parent().expect("dir").join("report");
-    offline::report::run(&offline::ReportArgs {
+    offline::report::run(&offline::ReportOptions {
         log: log.clone(),
         out: out.clone(),
     })
@@ -412,7 +412,7 @@ fn report_of_a_truncated_log() {
     let cut = log.with_extension("mcap.partial");
     std::fs::write(&cut, &bytes[..bytes.len() * 6 / 10]).expect("cut");
     let out = log.parent().expect("dir").join("report");
-    offline::report::run(&offline::ReportArgs {
+    offline::report::run(&offline::ReportOptions {
         log: cut.clone(),
         out: out.clone(),
     })

@@ -308,7 +308,7 @@ fn an_injection_after_the_end_is_said_and_faults_read_plainly() {
     let log = files_ending(&logs, ".mcap");
     let log = crate::util::read_log(log.last().expect("a log"), false);
     let events: Vec<String> = log
-        .topic(daemon::logformat::Topic::Events)
+        .topic(format::Topic::Events)
         .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
         .collect();
     assert!(
@@ -462,7 +462,8 @@ fn odd_profiles_get_plausibility_warnings() {
                 .any(|w| w.as_str().is_some_and(|w| w.contains(needle))),
             "{warnings:?}"
         );
-        let plan = daemon::run_plan::RunPlan::load(p, None).expect("plans");
+        let plan =
+            plan::run_plan::RunPlan::load(p, plan::platform::Platform::builtin()).expect("plans");
         assert!(plan.warnings().iter().any(|w| w.contains(needle)));
     };
     case(&hurricane, "beyond grade 12");
@@ -471,7 +472,8 @@ fn odd_profiles_get_plausibility_warnings() {
     // The shipped profiles are not odd.
     for p in ["storm", "moderate", "paper-example", "calm"] {
         let path = workspace_root().join(format!("configs/{p}.toml"));
-        let plan = daemon::run_plan::RunPlan::load(&path, None).expect("plan");
+        let plan = plan::run_plan::RunPlan::load(&path, plan::platform::Platform::builtin())
+            .expect("plan");
         assert_eq!(plan.warnings(), Vec::<String>::new(), "{p}");
     }
 }

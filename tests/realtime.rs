@@ -3,7 +3,7 @@
 //! every setting is either applied or warned about, never silently dropped.
 
 use crate::util::{files_ending, platformd_bin, read_log, temp_dir, workspace_root};
-use daemon::logformat::Topic;
+use format::Topic;
 use std::path::Path;
 use std::process::{Command, Output};
 

@@ -4,8 +4,8 @@
 //! simulated terminal's availability in `platformd report`.
 
 use crate::util::{LogContents, files_ending, platformd_bin, read_log, temp_dir, workspace_root};
-use daemon::logformat::Topic;
-use daemon::nmea::{Sentence, parse};
+use format::Topic;
+use rig::nmea::{Sentence, parse};
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -132,9 +132,9 @@ fn three_segment_campaign_one_log_within_limits() {
         assert!(ev.iter().any(|e| e.contains(label)), "{label}: {ev:?}");
     }
     // Within limits everywhere, the cross-fades included.
-    let platform = daemon::platform::Platform::builtin();
+    let platform = plan::platform::Platform::builtin();
     let dt = 0.02;
-    let names = daemon::axes::AxisId::ALL.map(|a| a.name());
+    let names = format::axes::AxisId::ALL.map(|a| a.name());
     let commands: Vec<&serde_json::Value> =
         log.topic(Topic::PlatformCommand).map(|m| &m.json).collect();
     assert!(commands.len() > 900, "{} ticks", commands.len());

@@ -6,14 +6,16 @@
 use crate::util::{
     SimController, files_ending, platformd_bin, pty_lock, read_log, temp_dir, workspace_root,
 };
-use daemon::axes::{AxisId, ControllerId, PerController};
 use daemon::config::Config;
-use daemon::log::{Logger, Phase};
-use daemon::logformat::Topic;
+use daemon::log::Logger;
+use daemon::options::StopFlags;
 use daemon::outcome::Ending;
-use daemon::runner::{ConnectError, Peers, Runner, StopFlags, open_drivers};
+use daemon::runner::{ConnectError, Peers, Runner, open_drivers};
 use daemon::setup::Setup;
 use daemon::sim::Simulation;
+use format::Phase;
+use format::Topic;
+use format::axes::{AxisId, ControllerId, PerController};
 use std::path::Path;
 use std::process::Command;
 use std::sync::Arc;
@@ -23,15 +25,15 @@ use stepper::planner::TickLimits;
 use stepper::protocol::AxisStatus;
 use stepper::virtual_controller::Fault;
 
-fn plan_and_setup() -> (daemon::run_plan::RunPlan, Setup, Config) {
-    let profile = daemon::profile::Profile::load(&workspace_root().join("configs/storm.toml"))
+fn plan_and_setup() -> (plan::run_plan::RunPlan, Setup, Config) {
+    let profile = plan::profile::Profile::load(&workspace_root().join("configs/storm.toml"))
         .expect("profile");
     let config = Config::builtin();
-    let plan = daemon::run_plan::RunPlan::new(profile, config.platform.clone()).expect("plan");
+    let plan = plan::run_plan::RunPlan::new(profile, config.platform.clone()).expect("plan");
     (plan, Setup::new(&config).expect("setup"), config)
 }
 
-fn logger(name: &str, plan: &daemon::run_plan::RunPlan) -> Logger {
+fn logger(name: &str, plan: &plan::run_plan::RunPlan) -> Logger {
     crate::util::test_logger(name, plan).0
 }
 
@@ -39,7 +41,7 @@ fn logger(name: &str, plan: &daemon::run_plan::RunPlan) -> Logger {
 /// they share the loop's simulated time), with its simulation, logger and clock.
 fn run_on_manual_clock(
     name: &str,
-    plan: daemon::run_plan::RunPlan,
+    plan: plan::run_plan::RunPlan,
     setup: Setup,
 ) -> (
     Runner<ManualClock, Box<dyn stepper::driver::Driver + Send>>,

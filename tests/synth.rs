@@ -2,10 +2,10 @@
 //! the wave synthesis and the kinematics computed here), the columns are the documented ones,
 //! and an `--out` that cannot be written exits 2 and leaves no file behind.
 
-use daemon::platform::Platform;
-use daemon::profile::Profile;
-use daemon::run_plan::RunPlan;
-use daemon::synth_cmd::{self, BLOCK, COLUMN_COUNT, HEADER};
+use offline::synth::{self, BLOCK, COLUMN_COUNT, HEADER};
+use plan::platform::Platform;
+use plan::profile::Profile;
+use plan::run_plan::RunPlan;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use wave::ShipMotion;
@@ -114,9 +114,9 @@ fn csv_round_trips_bit_for_bit() {
     for (profile, rate_hz) in [("configs/storm.toml", 10.0), ("configs/calm.toml", 7.5)] {
         let plan = plan(profile);
         let duration_s = 400.0;
-        let samples = synth_cmd::sample_count(duration_s, rate_hz);
+        let samples = synth::sample_count(duration_s, rate_hz);
         let mut out = Vec::new();
-        synth_cmd::write_csv(&plan, duration_s, rate_hz, 777, &mut out).expect("writes");
+        synth::write_csv(&plan, duration_s, rate_hz, 777, &mut out).expect("writes");
         let got = parse_csv(std::str::from_utf8(&out).expect("utf-8"));
         assert_bit_identical(&got, &expected(&plan, rate_hz, samples, 777));
     }
@@ -128,7 +128,7 @@ fn csv_round_trips_bit_for_bit() {
 fn csv_numbers_are_short() {
     let plan = plan("configs/paper-example.toml");
     let mut out = Vec::new();
-    synth_cmd::write_csv(&plan, 2.0, 4.0, BLOCK, &mut out).expect("writes");
+    synth::write_csv(&plan, 2.0, 4.0, BLOCK, &mut out).expect("writes");
     let text = String::from_utf8(out).expect("utf-8");
     let times: Vec<&str> = text
         .lines()
@@ -194,11 +194,11 @@ fn parquet_reads_back_bit_for_bit() {
     let (duration_s, rate_hz, block) = (300.0, 10.0, 1000);
     let path = dir.join("storm.parquet");
     let file = std::fs::File::create(&path).expect("create");
-    synth_cmd::write_parquet(&plan, duration_s, rate_hz, block, file).expect("writes");
+    synth::write_parquet(&plan, duration_s, rate_hz, block, file).expect("writes");
     let (names, rows, groups) = read_parquet(&path);
     assert_eq!(names.join(","), HEADER);
     assert_eq!(groups, 3);
-    let samples = synth_cmd::sample_count(duration_s, rate_hz);
+    let samples = synth::sample_count(duration_s, rate_hz);
     assert_bit_identical(&rows, &expected(&plan, rate_hz, samples, block));
 }
 

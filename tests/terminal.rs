@@ -3,13 +3,12 @@
 //! to the daemon's receiver, and the availability of what it reported.
 
 use crate::util::{platformd_bin, workspace_root};
-use daemon::feed::{Feed, FeedConfig, FeedOutput, FeedSource, HeadingFrame, attitude_from_ship};
-use daemon::nmea::{Pashr, SentenceBuf, UtcTime, aiding, imu};
-use daemon::profile::Profile;
-use daemon::terminal::{
-    LinkState, LinkStatus, Terminal, TerminalConfig, TerminalEvent, TerminalInput,
-};
+use format::{LinkState, LinkStatus};
 use offline::availability::{Availability, LinkRecord, SegmentSpan, availability};
+use plan::profile::Profile;
+use rig::feed::{Feed, FeedConfig, FeedOutput, FeedSource, HeadingFrame, attitude_from_ship};
+use rig::nmea::{Pashr, SentenceBuf, UtcTime, aiding, imu};
+use rig::terminal::{Terminal, TerminalConfig, TerminalEvent, TerminalInput};
 use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
 use std::process::{Child, Command, Stdio};
@@ -264,7 +263,7 @@ fn availability_of(profile: &Profile, lag_s: f64, sea_s: f64) -> Availability {
 
 fn graded(wind_grade: i64, speed_grade: i64) -> Profile {
     let base = Profile::load(&workspace_root().join("configs/paper-example.toml")).expect("base");
-    daemon::campaign::grade_profile(&base, wind_grade, speed_grade).expect("graded")
+    plan::campaign::grade_profile(&base, wind_grade, speed_grade).expect("graded")
 }
 
 // The campaign's grades give the same model as `platformd sweep`'s (one definition of what a
@@ -273,7 +272,7 @@ fn graded(wind_grade: i64, speed_grade: i64) -> Profile {
 fn campaign_grades_are_the_sweeps() {
     let base = Profile::load(&workspace_root().join("configs/paper-example.toml")).expect("base");
     for (w, s) in [(1, 1), (7, 2), (12, 5)] {
-        let c = daemon::campaign::grade_profile(&base, w, s).expect("campaign");
+        let c = plan::campaign::grade_profile(&base, w, s).expect("campaign");
         let o = offline::sweep::grade_profile(&base, w, s).expect("sweep");
         assert_eq!(c.model, o.model);
         assert_eq!((c.name, c.wind_speed_mps), (o.name, o.wind_speed_mps));
@@ -358,7 +357,7 @@ fn feed_and_status_over_ptys() {
     .expect("has output");
     for k in 0..25 {
         let t = f64::from(k) * 0.02;
-        feed.offer(daemon::feed::AttitudeSample {
+        feed.offer(rig::feed::AttitudeSample {
             t_s: t,
             utc_unix_ns: 1_700_000_000_000_000_000 + (t * 1e9) as u64,
             heading_deg: 359.999,
@@ -388,8 +387,8 @@ fn feed_and_status_over_ptys() {
     assert!(stats.sentences >= 10, "{stats:?}");
     for l in &lines {
         assert!(l.ends_with(b"\r\n"), "{:?}", String::from_utf8_lossy(l));
-        let s = daemon::nmea::parse(l).expect("valid sentence");
-        if let daemon::nmea::Sentence::Hdt(h) = s {
+        let s = rig::nmea::parse(l).expect("valid sentence");
+        if let rig::nmea::Sentence::Hdt(h) = s {
             assert_eq!(h.heading_deg, 0.0, "359.999 deg is written 0.00");
         }
     }

@@ -56,8 +56,8 @@ pub struct LogContents {
 
 impl LogContents {
     /// The messages of `topic`, in file order (topics are named only by
-    /// `daemon::logformat::Topic`).
-    pub fn topic(&self, topic: daemon::logformat::Topic) -> impl Iterator<Item = &LogMessage> + '_ {
+    /// `format::Topic`).
+    pub fn topic(&self, topic: format::Topic) -> impl Iterator<Item = &LogMessage> + '_ {
         self.messages
             .iter()
             .filter(move |m| m.topic == topic.name())
@@ -150,11 +150,11 @@ pub fn audit_limits(path: &Path) -> [AxisAudit; 4] {
 
 /// [`audit_limits`] of a log already read; `name` says which in messages.
 pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
-    use daemon::axes::AxisId;
+    use format::axes::AxisId;
     let text = log
         .metadata
-        .get(daemon::logformat::METADATA_PLATFORM)
-        .and_then(|m| m.get(daemon::logformat::METADATA_TEXT_KEY))
+        .get(format::METADATA_PLATFORM)
+        .and_then(|m| m.get(format::METADATA_TEXT_KEY))
         .cloned()
         .unwrap_or_default();
     let config = if text.is_empty() {
@@ -163,13 +163,9 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
         daemon::config::Config::parse(Path::new("(log)"), &text).expect("the log's config")
     };
     let setup = daemon::setup::Setup::new(&config).expect("the log's setup");
-    let cmds: Vec<&LogMessage> = log
-        .topic(daemon::logformat::Topic::PlatformCommand)
-        .collect();
-    let targets: Vec<&LogMessage> = log
-        .topic(daemon::logformat::Topic::PlatformTarget)
-        .collect();
-    let ticks: Vec<&LogMessage> = log.topic(daemon::logformat::Topic::Tick).collect();
+    let cmds: Vec<&LogMessage> = log.topic(format::Topic::PlatformCommand).collect();
+    let targets: Vec<&LogMessage> = log.topic(format::Topic::PlatformTarget).collect();
+    let ticks: Vec<&LogMessage> = log.topic(format::Topic::Tick).collect();
     let n = cmds.len().min(targets.len()).min(ticks.len());
     let mut out: [AxisAudit; 4] = Default::default();
     for a in AxisId::ALL {
@@ -264,14 +260,14 @@ pub fn audit_logs_in(dir: &Path) -> usize {
 pub fn virtual_drivers(
     setup: &daemon::setup::Setup,
     clock: &stepper::clock::ManualClock,
-    mut tweak: impl FnMut(daemon::axes::ControllerId, &mut stepper::virtual_controller::VirtualConfig),
+    mut tweak: impl FnMut(format::axes::ControllerId, &mut stepper::virtual_controller::VirtualConfig),
 ) -> (
-    daemon::axes::PerController<Box<dyn stepper::driver::Driver + Send>>,
+    format::axes::PerController<Box<dyn stepper::driver::Driver + Send>>,
     Vec<stepper::virtual_controller::VirtualController>,
 ) {
     use stepper::virtual_controller::{VirtualConfig, VirtualController};
     let mut controllers = Vec::new();
-    let drivers = daemon::axes::PerController::from_fn(|c| {
+    let drivers = format::axes::PerController::from_fn(|c| {
         let [a, b] = setup.axes.of(c);
         let mut cfg = VirtualConfig::for_axes(&daemon::sim::Simulation::name(c), a, b);
         cfg.clock = std::sync::Arc::new(clock.clone());
@@ -292,7 +288,7 @@ pub fn virtual_drivers(
 
 /// A logger on simulated time for a library-level run named `name`, in a fresh temp dir (also
 /// returned).
-pub fn test_logger(name: &str, plan: &daemon::run_plan::RunPlan) -> (daemon::log::Logger, PathBuf) {
+pub fn test_logger(name: &str, plan: &plan::run_plan::RunPlan) -> (daemon::log::Logger, PathBuf) {
     let info = daemon::log::RunInfo {
         profile_name: name.into(),
         profile_text: plan.profile.text.clone(),

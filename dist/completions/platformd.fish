@@ -63,8 +63,8 @@ complete -c platformd -n "__fish_platformd_using_subcommand synth" -l config -d 
 complete -c platformd -n "__fish_platformd_using_subcommand synth" -l duration-s -d 'Length of the series, s (>= 0)' -r
 complete -c platformd -n "__fish_platformd_using_subcommand synth" -l rate-hz -d 'Sample rate, Hz (> 0)' -r
 complete -c platformd -n "__fish_platformd_using_subcommand synth" -l out -d 'Output file (default: standard output)' -r -F
-complete -c platformd -n "__fish_platformd_using_subcommand synth" -l format -d 'Output format: csv (text, shortest round-trip decimals) or parquet (one typed, compressed DOUBLE column per series)' -r -f -a "csv\t'Comma-separated text with the header [`HEADER`]; shortest round-trip decimals'
-parquet\t'Apache Parquet: one required DOUBLE column per series, named as in [`HEADER`]'"
+complete -c platformd -n "__fish_platformd_using_subcommand synth" -l format -d 'Output format: csv (text, shortest round-trip decimals) or parquet (one typed, compressed DOUBLE column per series)' -r -f -a "csv\t'Comma-separated text with a header row naming the series; shortest round-trip decimals'
+parquet\t'Apache Parquet: one required DOUBLE column per series, named as in the CSV header'"
 complete -c platformd -n "__fish_platformd_using_subcommand synth" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c platformd -n "__fish_platformd_using_subcommand sim-controller" -l axes -d 'The two axes of the built-in platform it drives' -r
 complete -c platformd -n "__fish_platformd_using_subcommand sim-controller" -l baud -d 'Baud rate of the simulated line: every reply waits for the command\'s and its own bytes at 10 bits a byte (0: answer at once, as a bare pseudo-terminal does)' -r
@@ -82,13 +82,13 @@ complete -c platformd -n "__fish_platformd_using_subcommand sim-terminal" -l see
 complete -c platformd -n "__fish_platformd_using_subcommand sim-terminal" -l duration-s -d 'Stop after this much wall time, s (default: until SIGTERM or SIGINT)' -r
 complete -c platformd -n "__fish_platformd_using_subcommand sim-terminal" -s h -l help -d 'Print help'
 complete -c platformd -n "__fish_platformd_using_subcommand figures" -l out -d 'Directory to write the PNGs, CSVs and figures.md into (created if missing)' -r -F
-complete -c platformd -n "__fish_platformd_using_subcommand figures" -l grades -d 'Wind speed of each grade in Figs. 6-9: the midpoint of the WMO Beaufort bounds (wmo) or of Table I as the paper prints it (paper)' -r -f -a "wmo\t'The WMO Beaufort bounds, which fix Table I\'s typos (`wave::grades::WIND_GRADES`)'
-paper\t'Table I exactly as the paper prints it ([`sweep::PAPER_TABLE_I_MPS`])'"
+complete -c platformd -n "__fish_platformd_using_subcommand figures" -l grades -d 'Wind speed of each grade in Figs. 6-9: the midpoint of the WMO Beaufort bounds (wmo) or of Table I as the paper prints it (paper)' -r -f -a "wmo\t'The WMO Beaufort bounds, which fix Table I\'s typos'
+paper\t'Table I exactly as the paper prints it'"
 complete -c platformd -n "__fish_platformd_using_subcommand figures" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c platformd -n "__fish_platformd_using_subcommand sweep" -l profile -d 'Base profile whose wind and ship speed are replaced by each grade' -r -F
 complete -c platformd -n "__fish_platformd_using_subcommand sweep" -l config -d 'Platform config (TOML, see configs/platform.toml) whose travel and limits the scale fit uses; default: the built-in paper platform' -r -F
-complete -c platformd -n "__fish_platformd_using_subcommand sweep" -l grades -d 'Wind speed of each grade: midpoint of the WMO Beaufort bounds (wmo) or of Table I as the paper prints it (paper)' -r -f -a "wmo\t'The WMO Beaufort bounds, which fix Table I\'s typos (`wave::grades::WIND_GRADES`)'
-paper\t'Table I exactly as the paper prints it ([`sweep::PAPER_TABLE_I_MPS`])'"
+complete -c platformd -n "__fish_platformd_using_subcommand sweep" -l grades -d 'Wind speed of each grade: midpoint of the WMO Beaufort bounds (wmo) or of Table I as the paper prints it (paper)' -r -f -a "wmo\t'The WMO Beaufort bounds, which fix Table I\'s typos'
+paper\t'Table I exactly as the paper prints it'"
 complete -c platformd -n "__fish_platformd_using_subcommand sweep" -l wind-grades -d 'Wind grades, as `A-B` or a comma list' -r
 complete -c platformd -n "__fish_platformd_using_subcommand sweep" -l speed-grades -d 'Ship speed grades, as `A-B` or a comma list' -r
 complete -c platformd -n "__fish_platformd_using_subcommand sweep" -l format -d 'Output format' -r -f -a "csv\t'Comma-separated values, SI units, one row per combination'

@@ -25,15 +25,16 @@
 
 use crate::config::Config;
 use crate::log::Logger;
+use crate::options::StopFlags;
 use crate::outcome::Ending;
-use crate::profile::Profile;
 use crate::realtime::RealtimeReport;
-use crate::run_plan::RunPlan;
-use crate::runner::{Runner, StopFlags, open_drivers};
+use crate::runner::{Runner, open_drivers};
 use crate::setup::Setup;
 use crate::sim::Simulation;
 use crate::stats::Histogram;
 use anyhow::Context;
+use plan::profile::Profile;
+use plan::run_plan::RunPlan;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
@@ -194,10 +195,10 @@ impl Clock for StartsAtFirstUse {
 
 /// Checks the options, plans once, and times the four runs. Bad input (options, config,
 /// profile, a tick rate the platform cannot be planned at) is an
-/// [`InputError`](crate::input::InputError) or
-/// [`CommandLineError`](crate::input::CommandLineError) (exit status 2).
+/// [`InputError`](plan::input::InputError) or
+/// [`CommandLineError`](plan::input::CommandLineError) (exit status 2).
 pub fn run(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
-    use crate::input::CommandLineError as E;
+    use plan::input::CommandLineError as E;
     if !(opts.duration_s.is_finite() && opts.duration_s > 0.0 && opts.duration_s <= 86_400.0) {
         return Err(E::new(format!(
             "--duration-s {} is out of range: allowed 0 < duration <= 86400",

@@ -2,8 +2,8 @@
 //! per-axis overrides of the built-in paper platform, the two controllers' ports and baud
 //! rates, link retries and logging. Lab units where a key says so (`_mm`, `_deg`); SI inside.
 
-use crate::input::{InputError, from_toml};
-use crate::platform::Platform;
+use plan::input::{InputError, from_toml};
+use plan::platform::Platform;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -18,6 +18,9 @@ pub const DEFAULT_TICK_HZ: f64 = 50.0;
 pub const DEFAULT_RAMP_S: f64 = 10.0;
 /// The protocol's answer allowance (docs/protocol.md, section 6).
 pub const DEFAULT_ANSWER_ALLOWANCE: Duration = Duration::from_millis(2);
+
+/// Default of `status_interval_s`: a status line this often when stderr is not a terminal, s.
+pub const DEFAULT_STATUS_INTERVAL_S: f64 = 10.0;
 
 /// Default baud rate of both controllers.
 pub const DEFAULT_BAUD: u32 = 115_200;
@@ -232,9 +235,9 @@ pub struct Config {
     /// Real-time settings of the tick thread (`[realtime]`; all off by default).
     pub realtime: crate::realtime::RealtimeConfig,
     /// The ship-sensor feed to the terminal (`[feed]`; None: no table).
-    pub feed: Option<crate::feed::FeedConfig>,
+    pub feed: Option<rig::feed::FeedConfig>,
     /// The terminal's status input (`[terminal]`; None: no table).
-    pub terminal: Option<crate::terminal::TerminalConfig>,
+    pub terminal: Option<rig::terminal::TerminalConfig>,
     /// Homing per axis (`[axes.NAME] home`, `home_speed_*`) and `[homing] timeout_s`.
     pub homing: crate::homing::HomingConfig,
     /// The live view (`[live]`; off by default).
@@ -283,7 +286,7 @@ impl Config {
                 Platform::builtin().axes.map(|a| a.continuous),
             ),
             live: crate::live::LiveConfig::default(),
-            status_interval_s: crate::console::DEFAULT_STATUS_INTERVAL_S,
+            status_interval_s: DEFAULT_STATUS_INTERVAL_S,
         }
     }
 
@@ -307,11 +310,11 @@ impl Config {
         };
         let positive =
             |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, InputError> {
-                crate::input::positive_or(v.as_ref(), default).map_err(|(s, m)| err(s, key, m))
+                plan::input::positive_or(v.as_ref(), default).map_err(|(s, m)| err(s, key, m))
             };
         let finite =
             |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, InputError> {
-                crate::input::finite_or(v.as_ref(), default).map_err(|(s, m)| err(s, key, m))
+                plan::input::finite_or(v.as_ref(), default).map_err(|(s, m)| err(s, key, m))
             };
         let int_in = |v: &Option<Spanned<i64>>,
                       key: &str,
@@ -490,7 +493,7 @@ impl Config {
         for (i, name, s) in spans {
             let a = &c.platform.axes[i];
             let [min_span, max_span, neutral_span] = s;
-            let id = crate::axes::AxisId::ALL[i];
+            let id = format::axes::AxisId::ALL[i];
             let (unit, k) = id.kind().display();
             let suffix = if unit == "mm" { "mm" } else { "deg" };
             // Point at the key that is wrong, in the config's units.
@@ -599,10 +602,10 @@ impl Config {
         }
         c.realtime = crate::realtime::parse(raw.realtime.as_ref(), path, text)?;
         if raw.feed.is_some() {
-            c.feed = crate::feed::FeedConfig::from_toml(path, text)?;
+            c.feed = rig::feed::FeedConfig::from_toml(path, text)?;
         }
         if raw.terminal.is_some() {
-            c.terminal = crate::terminal::TerminalConfig::from_toml(path, text)?;
+            c.terminal = rig::terminal::TerminalConfig::from_toml(path, text)?;
         }
         if let Some(t) = raw.homing.as_ref().and_then(|h| h.timeout_s.as_ref()) {
             let v = *t.get_ref();
@@ -619,7 +622,7 @@ impl Config {
         c.status_interval_s = positive(
             &raw.status_interval_s,
             "status_interval_s",
-            crate::console::DEFAULT_STATUS_INTERVAL_S,
+            DEFAULT_STATUS_INTERVAL_S,
         )?;
         Ok(c)
     }
@@ -665,7 +668,7 @@ fn parse_driver(
         }
         c.identity = Some(v.clone());
     }
-    let names = crate::axes::ControllerId::ALL[index].axes();
+    let names = format::axes::ControllerId::ALL[index].axes();
     if let Some(map) = &r.axes {
         for (axis, letter) in map {
             let Some(slot) = names.iter().position(|a| a.name() == axis.get_ref()) else {

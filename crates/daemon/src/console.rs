@@ -7,7 +7,7 @@
 //!   error (command minus feedback) in the config's units, warnings so far, and in ramp-out and
 //!   park how to stop at once. Warnings are printed above it as they come.
 //! - **Otherwise** (journald, a pipe): a `status:` line at each phase change and every
-//!   `status_interval_s` (platform config, default [`DEFAULT_STATUS_INTERVAL_S`]), and each
+//!   `status_interval_s` (platform config, default [`crate::config::DEFAULT_STATUS_INTERVAL_S`]), and each
 //!   warning as a line; no cursor control.
 //! - `-q`: errors only; `-v`: informational events too. `RUST_LOG` sets the `tracing` filter
 //!   ([`init_tracing`]); without it, `-q`/`-v` choose error/info (default warn).
@@ -18,15 +18,14 @@
 //! `try_send` (a full queue drops the line, never waits); the console thread does all the
 //! printing.
 
-use crate::axes::{AxisId, ControllerId, PerController};
 use crate::config::Config;
-use crate::lifecycle::Phase;
-use crate::log::{Level, LogTap, Tapped, TickRecord};
-use crate::logformat::phase_name;
-use crate::run_plan::RunPlan;
-use crate::runner::RunOptions;
-use crate::runner::StopFlags;
+use crate::log::{LogTap, Tapped};
+use crate::options::{RunOptions, StopFlags, Verbosity};
 use crate::setup::Setup;
+use format::Phase;
+use format::axes::{AxisId, ControllerId, PerController};
+use format::{Level, TickRecord};
+use plan::run_plan::RunPlan;
 use std::io::{IsTerminal, Write};
 use std::net::SocketAddr;
 use std::path::Path;
@@ -37,43 +36,10 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use stepper::driver::DriverKind;
 
-/// Default of `status_interval_s`: a status line this often when stderr is not a terminal, s.
-pub const DEFAULT_STATUS_INTERVAL_S: f64 = 10.0;
 /// How often the terminal's status line is redrawn.
 pub const TTY_REFRESH: Duration = Duration::from_millis(250);
 /// Lines the console thread may have waiting before the tap drops one.
 const QUEUE: usize = 256;
-
-/// How much the console says.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Verbosity {
-    /// `-q`: errors only (no start block, no status).
-    Quiet,
-    /// Start block, status, warnings and errors.
-    #[default]
-    Normal,
-    /// Also informational events.
-    Verbose,
-}
-
-impl Verbosity {
-    /// From the counts of `-q` and `-v` on the command line.
-    pub fn from_flags(quiet: u8, verbose: u8) -> Verbosity {
-        match (quiet, verbose) {
-            (q, _) if q > 0 => Verbosity::Quiet,
-            (_, v) if v > 0 => Verbosity::Verbose,
-            _ => Verbosity::Normal,
-        }
-    }
-
-    fn shows(self, level: Level) -> bool {
-        match self {
-            Verbosity::Quiet => level >= Level::Error,
-            Verbosity::Normal => level >= Level::Warning,
-            Verbosity::Verbose => level >= Level::Info,
-        }
-    }
-}
 
 /// Installs the `tracing` subscriber on stderr: `RUST_LOG` when set, else error (`-q`), warn
 /// or info (`-v`). A second call does nothing.
@@ -220,7 +186,7 @@ impl Console {
 pub fn status_line(r: &TickRecord, duration_s: Option<f64>, warnings: u64, stops: u32) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = write!(s, "{}", phase_name(r.phase));
+    let _ = write!(s, "{}", r.phase.name());
     match duration_s {
         Some(d) => {
             let _ = write!(s, " {:.1}/{d:.1} s", r.sea_t_s);
@@ -330,9 +296,9 @@ pub fn live_error(
     setup: &Setup,
 ) -> anyhow::Error {
     if from_command_line {
-        crate::input::CommandLineError::new(format!("--live {}: {e}", e.addr)).into()
+        plan::input::CommandLineError::new(format!("--live {}: {e}", e.addr)).into()
     } else {
-        crate::input::InputError::file(setup.config_path(), format!("live.address: {e}")).into()
+        plan::input::InputError::file(setup.config_path(), format!("live.address: {e}")).into()
     }
 }
 

@@ -1,11 +1,11 @@
 //! `platformd grbl-setup --config C --controller a`: writes the `$` settings a GRBL board needs
 //! for the axes it drives (EEPROM writes happen here only, never at a run's start).
 
-use crate::axes::ControllerId;
 use crate::config::Config;
-use crate::input::CommandLineError;
 use crate::outcome::ControllerFailure;
 use crate::setup::Setup;
+use format::axes::ControllerId;
+use plan::input::CommandLineError;
 use std::path::Path;
 use std::sync::Arc;
 use stepper::clock::SystemClock;
@@ -15,7 +15,7 @@ use stepper::transport::SerialTransport;
 
 /// Writes the settings controller `key` (`a` or `b`) of the config at `config` needs, and
 /// returns the lines written (empty: the board was already set up). Bad input is an
-/// [`crate::input::InputError`] or [`CommandLineError`] (exit 2); a controller that cannot be
+/// [`plan::input::InputError`] or [`CommandLineError`] (exit 2); a controller that cannot be
 /// reached or set up is a [`ControllerFailure`] (exit 3).
 pub fn grbl_setup(config: &Path, key: &str) -> anyhow::Result<Vec<String>> {
     let config = Config::load(config)?;

@@ -8,8 +8,8 @@
 //! setup derives (rates in microsteps/s, the home position, the timeout); [`HomingRun`] is the
 //! runner's progress through the phase, a pure function of the replies.
 
-use crate::axes::{AxisId, ControllerId, PerAxis};
-use crate::input::InputError;
+use format::axes::{AxisId, ControllerId, PerAxis};
+use plan::input::InputError;
 use std::time::Duration;
 use stepper::axis::Axis;
 use stepper::driver::DriverKind;
@@ -300,7 +300,7 @@ pub fn axis_state(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::platform::Platform;
+    use plan::platform::Platform;
 
     fn axes() -> PerAxis<Axis> {
         let p = Platform::builtin();

@@ -1,44 +1,40 @@
-//! The `platformd` daemon library: everything a run needs to turn a sea-state profile into
-//! motion on the 4-axis platform and log it (the offline tools live in the `offline` crate, the
-//! binary in the workspace root).
+//! The run: everything `platformd --profile P` (or `--campaign C`) does between reading its
+//! inputs and the end of its log, on real controllers or on virtual ones over pseudo-terminals.
 //!
 //! # Overview
 //!
-//! [`profile::Profile`] loads and validates a profile; [`run_plan::RunPlan`] plans it once (wave
-//! components from `wave`, the scale fit from `kinematics`, against the [`platform::Platform`]
-//! whose axes come from `stepper`). `platformd plan` prints the plan, `platformd synth` writes
-//! its time series as CSV. Errors in input files are [`input::InputError`]s, which name the file,
-//! line, column and key and end the process with exit status 2.
+//! [`config`] reads the platform config once (each section's type and validation belong to its
+//! component); [`setup`] derives what the run needs from it (axes, planners, reply timeouts);
+//! [`runner`] loads the plan (`plan`), connects the controllers ([`links`], drivers from
+//! `stepper`), homes ([`homing`]), and runs the tick loop: [`lifecycle`] says the phase,
+//! [`motion`] turns the model into microstep moves, [`telemetry`] keeps the tick's record and the
+//! summary. The [`log`] writer thread writes the MCAP log (its vocabulary is `format`'s) and
+//! feeds the [`console`] and the [`live`] view; [`rig_link`] wires the terminal rig (`rig`) to
+//! the tick; [`sim`] starts the virtual controllers of `--simulate`; [`realtime`] and [`notify`]
+//! talk to the scheduler and systemd; [`bench_tick`] and [`grbl_setup`] are the two
+//! subcommands that need a run's parts.
+//!
+//! **Depends on** `plan`, `format`, `rig`, `stepper`, `kinematics` and `wave`; never on
+//! `offline` or a command-line parser (the binary turns its flags into [`options::RunOptions`]).
+//! Only this crate touches ports, signals, the scheduler and the log files it writes.
 
-pub mod axes;
 pub mod bench_tick;
-pub mod campaign;
 pub mod config;
 pub mod console;
-pub mod feed;
 pub mod grbl_setup;
 pub mod homing;
-pub mod input;
 pub mod lifecycle;
 pub mod links;
 pub mod live;
 pub mod log;
-pub mod logformat;
 pub mod motion;
-pub mod nmea;
 pub mod notify;
+pub mod options;
 pub mod outcome;
-pub mod platform;
-pub mod profile;
-pub mod program;
 pub mod realtime;
-pub mod rig;
-pub mod run_plan;
+pub mod rig_link;
 pub mod runner;
-pub mod scene;
 pub mod setup;
 pub mod sim;
 pub mod stats;
-pub mod synth_cmd;
 pub mod telemetry;
-pub mod terminal;

@@ -1,66 +1,8 @@
 //! The run's lifecycle: its phases and the pure transitions between them, as functions of time
 //! and events, with no I/O.
 
-use serde::Serialize;
-
-/// Lifecycle phase of a tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Phase {
-    /// The homed axes run to their lower limit switches (`HM`), which reset their counters;
-    /// the other axes hold. Only when the config homes an axis (`[axes.NAME] home`).
-    Homing,
-    /// Point-to-point move to the start pose (neutral).
-    #[default]
-    MoveToStart,
-    /// Motion ramping in.
-    RampIn,
-    /// Full motion.
-    Run,
-    /// Motion ramping out.
-    RampOut,
-    /// Point-to-point move back to neutral.
-    Park,
-}
-impl Phase {
-    /// The phase as messages and the log name it (`move-to-start`, ...).
-    pub fn name(self) -> &'static str {
-        match self {
-            Phase::Homing => "homing",
-            Phase::MoveToStart => "move-to-start",
-            Phase::RampIn => "ramp-in",
-            Phase::Run => "run",
-            Phase::RampOut => "ramp-out",
-            Phase::Park => "park",
-        }
-    }
-}
-
-/// Ramp factor r in [0, 1] that scales the motion's deviation from neutral, and dr/dt (1/s).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Ramp {
-    /// r(u) = (1 - cos(pi u)) / 2.
-    pub r: f64,
-    /// dr/dt, 1/s.
-    pub dr_dt: f64,
-}
-
-impl Ramp {
-    /// No motion.
-    pub const OFF: Ramp = Ramp { r: 0.0, dr_dt: 0.0 };
-    /// Full motion.
-    pub const FULL: Ramp = Ramp { r: 1.0, dr_dt: 0.0 };
-
-    /// The envelope at parameter `u` (clamped to [0, 1]) moving at `du_dt` (1/s).
-    pub fn at(u: f64, du_dt: f64) -> Ramp {
-        use std::f64::consts::PI;
-        let u = u.clamp(0.0, 1.0);
-        Ramp {
-            r: 0.5 * (1.0 - (PI * u).cos()),
-            dr_dt: 0.5 * PI * (PI * u).sin() * du_dt,
-        }
-    }
-}
+pub use format::Phase;
+pub use plan::sample::Ramp;
 
 /// How the lifecycle itself ends a run (faults end it from outside).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

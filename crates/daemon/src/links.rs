@@ -2,7 +2,7 @@
 //! tick that puts both frames on their wires before reading either answer, and the stops that
 //! end a run (each reported per controller, so the summary says truthfully which confirmed).
 
-use crate::axes::{ControllerId, PerAxis, PerController};
+use format::axes::{ControllerId, PerAxis, PerController};
 use std::time::Duration;
 use stepper::axis::Axis;
 use stepper::driver::{
@@ -121,7 +121,7 @@ impl<D: Driver> Links<D> {
     /// Starts homing `axis` toward its lower switch at `rate_usteps_per_s` (`HM`).
     pub fn home(
         &mut self,
-        axis: crate::axes::AxisId,
+        axis: format::axes::AxisId,
         rate_usteps_per_s: u32,
     ) -> Result<(), LinkFault> {
         let c = axis.controller();

@@ -4,8 +4,8 @@
 //! `ws://HOST:PORT`) shows the run as it happens, with `docs/foxglove-layout.json`.
 //!
 //! The channels are the log's: every topic of [`Topic::ALL`] with its schema name, JSON Schema
-//! and JSON message encoding from [`crate::logformat`], and the messages are the ones the log
-//! writes ([`crate::logformat::encode_tick`]), stamped with the same log times.
+//! and JSON message encoding from the `format` crate, and the messages are the ones the log
+//! writes ([`format::encode_tick`]), stamped with the same log times.
 //!
 //! # Never in the tick's way
 //!
@@ -21,10 +21,10 @@
 //! those events, so the summary and the log can at least say that, and how often, the SDK
 //! reported a client falling behind.
 
-use crate::input::InputError;
 use crate::log::{LogTap, Tapped};
-use crate::logformat::{EventMsg, Level, MESSAGE_ENCODING, SCHEMA_ENCODING, TickRecord, Topic};
-use crate::scene::SceneGeometry;
+use format::scene::SceneGeometry;
+use format::{EventMsg, Level, MESSAGE_ENCODING, SCHEMA_ENCODING, TickRecord, Topic};
+use plan::input::InputError;
 use serde::Deserialize;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::Path;
@@ -377,7 +377,7 @@ fn serve(
         match item {
             Item::Tick(r) => {
                 let ns = start_unix_ns + r.deadline_ns;
-                let _ = crate::logformat::encode_tick::<serde_json::Error>(
+                let _ = format::encode_tick::<serde_json::Error>(
                     &r,
                     ns,
                     &scene,
@@ -438,7 +438,7 @@ mod tests {
         assert_eq!(c.live.addr, Some(DEFAULT_ADDR));
         assert_eq!(
             c.status_interval_s,
-            crate::console::DEFAULT_STATUS_INTERVAL_S
+            crate::config::DEFAULT_STATUS_INTERVAL_S
         );
         let c = Config::parse(p, "[live]\naddress = \"9001\"\n").expect("valid");
         assert_eq!(c.live.addr, Some("127.0.0.1:9001".parse().expect("addr")));

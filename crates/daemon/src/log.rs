@@ -3,7 +3,7 @@
 //!
 //! The tick hands a fixed-size [`TickRecord`] (no heap) to [`LogSender::tick`]; when the queue
 //! is full the record is dropped and counted, and the run reports the loss as an event and in its
-//! summary. The logger thread writes each record as the messages [`crate::logformat`] defines
+//! summary. The logger thread writes each record as the messages the `format` crate defines
 //! (topics, message structs and JSON Schemas live there, nowhere else).
 //!
 //! Timestamps are one monotonic timeline: the run's start (Unix time) plus each tick's
@@ -24,8 +24,8 @@
 //!   record.
 //! - **A file without `.partial` is complete**: it is renamed only after the summary and footer
 //!   are written and the file is synced.
-//! - **Killed runs are recovered.** [`recover`] (`platformd recover FILE.partial`) rebuilds a
-//!   complete, indexed `.mcap` from the complete chunks of a `.partial`; [`recover_leftovers`]
+//! - **Killed runs are recovered.** [`recover`](format::recover) (`platformd recover FILE.partial`) rebuilds a
+//!   complete, indexed `.mcap` from the complete chunks of a `.partial`; [`format::recover::recover_leftovers`]
 //!   does it for every `.partial` in a log directory that no running logger holds (a running
 //!   logger keeps an exclusive advisory lock on its `.partial`).
 //! - **Others may watch.** [`LogTap`]s given to [`Logger::start_with`] (the live view, the
@@ -34,14 +34,13 @@
 //! - **Faults are visible.** When the logger thread cannot write, [`LogSender::failure`] holds
 //!   the error text (and [`LogSender::failed`] turns true) for the run to print.
 
-use crate::axes::AxisId;
-use crate::input::InputError;
-use crate::logformat::{
+use format::{
     ATTACHMENT_PLAN, ATTACHMENT_PLAN_MEDIA_TYPE, EventMsg, MCAP_PROFILE, MESSAGE_ENCODING,
     METADATA_PLATFORM, METADATA_PROFILE, METADATA_RUN, METADATA_TEXT_KEY, RunMetadata,
     SCHEMA_ENCODING, Topic,
 };
 use mcap::records::MessageHeader;
+use plan::input::InputError;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -49,22 +48,11 @@ use std::io::{self, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
-use std::sync::{Arc, LazyLock, OnceLock};
+use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-mod recover;
-
-pub use crate::lifecycle::Phase;
-pub use crate::logformat::{AxisRecord, Level, TickRecord};
-pub use recover::{
-    RecoverError, RecoverOptions, Recovered, recover, recover_leftovers, recover_with,
-};
-
-/// Axis names in the order level, lift, swing, rotary ([`AxisId::name`] of [`AxisId::ALL`]).
-/// New code should iterate over [`AxisId`] instead.
-pub static AXIS_NAMES: LazyLock<[&'static str; 4]> =
-    LazyLock::new(|| AxisId::ALL.map(AxisId::name));
+use format::{Level, TickRecord, chain};
 
 /// Longest profile-name part of a log file name, bytes (the rest of a name is 25 bytes; file
 /// systems allow 255).
@@ -136,22 +124,6 @@ pub enum LogError {
     Panicked,
 }
 
-/// `e` and every error below it, joined by ": " (a library error's own text often leaves the
-/// cause out: the mcap crate's I/O error does not say which).
-pub fn chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        let t = c.to_string();
-        if !text.contains(&t) {
-            text.push_str(": ");
-            text.push_str(&t);
-        }
-        cause = c.source();
-    }
-    text
-}
-
 // Tick records are not boxed on purpose: the queue's slots are preallocated, so sending one
 // does not allocate; a Box would, on every tick.
 #[allow(clippy::large_enum_variant)]
@@ -163,11 +135,11 @@ enum Queued {
         message: String,
     },
     /// A `/terminal/link` record; its log time is its arrival (on the log's timeline).
-    Link(crate::logformat::TerminalLinkMsg),
+    Link(format::LinkStatus),
     /// A `/campaign/segment` message at `deadline_ns`.
     Segment {
         deadline_ns: u64,
-        msg: Box<crate::logformat::CampaignSegmentMsg>,
+        msg: Box<format::CampaignSegmentMsg>,
     },
 }
 
@@ -210,7 +182,7 @@ pub trait LogTap: Send {
 #[derive(Default)]
 pub struct LogExtras {
     /// Geometry of `/platform/scene`.
-    pub scene: crate::scene::SceneGeometry,
+    pub scene: format::scene::SceneGeometry,
     /// Watchers of every record.
     pub taps: Vec<Box<dyn LogTap>>,
 }
@@ -258,50 +230,45 @@ pub struct LogSender {
 impl LogSender {
     /// Queues a tick record; false (and counted) if the queue is full (with `blocking`: waits).
     pub fn tick(&self, record: &TickRecord) -> bool {
-        if self.blocking {
-            return self.tx.send(Queued::Tick(*record)).is_ok() || self.count_drop();
-        }
-        self.tx.try_send(Queued::Tick(*record)).is_ok() || self.count_drop()
+        self.queue(Queued::Tick(*record))
     }
 
     /// Queues an event at `deadline_ns` since the start; false (and counted) if the queue is
     /// full (with `blocking`: waits).
     pub fn event(&self, deadline_ns: u64, level: Level, message: impl Into<String>) -> bool {
-        let msg = Queued::Event {
+        self.queue(Queued::Event {
             deadline_ns,
             level,
             message: message.into(),
-        };
-        if self.blocking {
-            return self.tx.send(msg).is_ok() || self.count_drop();
-        }
-        self.tx.try_send(msg).is_ok() || self.count_drop()
+        })
     }
 
     /// Queues a `/terminal/link` record (no allocation); false (and counted) if the queue is
     /// full (with `blocking`: waits). Its `arrival_unix_ns` is its log time.
-    pub fn link(&self, msg: crate::logformat::TerminalLinkMsg) -> bool {
-        if self.blocking {
-            return self.tx.send(Queued::Link(msg)).is_ok() || self.count_drop();
-        }
-        self.tx.try_send(Queued::Link(msg)).is_ok() || self.count_drop()
+    pub fn link(&self, msg: format::LinkStatus) -> bool {
+        self.queue(Queued::Link(msg))
     }
 
     /// Queues a `/campaign/segment` message at `deadline_ns` since the start (rare: allocates).
-    pub fn segment(&self, deadline_ns: u64, msg: crate::logformat::CampaignSegmentMsg) -> bool {
-        let q = Queued::Segment {
+    pub fn segment(&self, deadline_ns: u64, msg: format::CampaignSegmentMsg) -> bool {
+        self.queue(Queued::Segment {
             deadline_ns,
             msg: Box::new(msg),
-        };
-        if self.blocking {
-            return self.tx.send(q).is_ok() || self.count_drop();
-        }
-        self.tx.try_send(q).is_ok() || self.count_drop()
+        })
     }
 
-    fn count_drop(&self) -> bool {
-        self.dropped.fetch_add(1, Ordering::Relaxed);
-        false
+    /// The one send: waits for room with `blocking`, else drops a record the full queue has
+    /// no room for; a drop (or a stopped logger) is counted and answers false.
+    fn queue(&self, q: Queued) -> bool {
+        let sent = if self.blocking {
+            self.tx.send(q).is_ok()
+        } else {
+            self.tx.try_send(q).is_ok()
+        };
+        if !sent {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+        sent
     }
 
     /// Records dropped because the queue was full (or the logger had stopped).
@@ -1021,7 +988,7 @@ impl Writer {
         let ns = self.start_unix_ns + r.deadline_ns;
         let mut buf = std::mem::take(&mut self.buf);
         let scene = self.extras.scene;
-        let written = crate::logformat::encode_tick(
+        let written = format::encode_tick(
             r,
             ns,
             &scene,
@@ -1033,6 +1000,9 @@ impl Writer {
         written
     }
 }
+
+#[cfg(test)]
+mod recover_tests;
 
 #[cfg(test)]
 mod tests {
@@ -1203,10 +1173,5 @@ mod tests {
         assert_eq!(utc_stamp(0), "19700101T000000Z");
         assert_eq!(utc_stamp(951_782_400), "20000229T000000Z");
         assert_eq!(utc_stamp(1_797_206_400 + 3661), "20261214T010101Z");
-    }
-
-    #[test]
-    fn axis_names_come_from_the_axis_table() {
-        assert_eq!(*AXIS_NAMES, ["level", "lift", "swing", "rotary"]);
     }
 }

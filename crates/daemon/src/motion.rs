@@ -2,62 +2,15 @@
 //! eq. 17) -> kinematics (eqs. 18-25, scaled) -> the ramp -> a planner per axis -> integer
 //! microstep moves for the controllers.
 
-use crate::axes::{AxisId, PerAxis};
-use crate::lifecycle::Ramp;
-use crate::run_plan::RunPlan;
 use crate::setup::Setup;
+use format::axes::{AxisId, PerAxis};
+use plan::run_plan::RunPlan;
+use plan::sample::{MotionSample, Ramp, Target};
 use std::time::Duration;
 use stepper::axis::Axis;
 use stepper::planner::{Planner, PlannerOutput};
 use stepper::protocol::AxisMove;
-use wave::{DOF_COUNT, ShipMotion, TickEvaluator};
-
-/// An axis target: position (m or rad) and velocity (m/s or rad/s) at the end of the tick.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Target {
-    /// Position, m or rad.
-    pub position: f64,
-    /// Velocity, m/s or rad/s.
-    pub velocity: f64,
-}
-
-/// The model's motion at one tick, before the ramp.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MotionSample {
-    /// Sea time, s (0 when the ramp-in starts).
-    pub t_s: f64,
-    /// Ship motion Y (eq. 17), body frame.
-    pub ship: ShipMotion,
-    /// Terminal position L (eqs. 18-22), link frame.
-    pub terminal_position: [f64; DOF_COUNT],
-    /// d/dt of `terminal_position`.
-    pub terminal_velocity: [f64; DOF_COUNT],
-    /// Scaled axis targets (eqs. 23-25).
-    pub targets: PerAxis<Target>,
-}
-
-impl MotionSample {
-    /// The sample of the sea state `state` and its kinematics tick `k` (the axis targets'
-    /// positions and velocities; accelerations are the planners' business).
-    pub fn of(state: &wave::SeaState, k: &kinematics::Tick) -> MotionSample {
-        let t = |x: wave::Kinematic| Target {
-            position: x.position,
-            velocity: x.velocity,
-        };
-        MotionSample {
-            t_s: state.t_s,
-            ship: state.ship,
-            terminal_position: k.terminal.position,
-            terminal_velocity: k.terminal.velocity,
-            targets: PerAxis([
-                t(k.targets.level),
-                t(k.targets.lift),
-                t(k.targets.swing),
-                t(k.targets.rotary),
-            ]),
-        }
-    }
-}
+use wave::TickEvaluator;
 
 /// The sea model and the kinematics on the tick grid.
 #[derive(Debug, Clone)]

@@ -1,7 +1,7 @@
 //! How a run ends, typed: each [`Ending`] owns its [`ExitStatus`], so the exit status is decided
 //! in one place.
 
-use crate::axes::AxisId;
+use format::axes::AxisId;
 use std::fmt;
 
 /// The process exit statuses (README, docs/daemon.md).

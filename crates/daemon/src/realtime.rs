@@ -18,9 +18,10 @@
 //! every setting it could not apply and what grants it, and the run goes on without them
 //! (`configs/platformd.service` grants them: `LimitRTPRIO`, `LimitMEMLOCK`).
 
-use crate::input::InputError;
-use crate::log::{Level, LogSender};
+use crate::log::LogSender;
+use format::Level;
 use nix::errno::Errno;
+use plan::input::InputError;
 use serde::Deserialize;
 use std::path::Path;
 use toml::Spanned;

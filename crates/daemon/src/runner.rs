@@ -28,25 +28,27 @@
 //! per controller, both sent before either reply is read. The tick does not allocate in steady
 //! state and never touches the disk: its record goes to the logger's bounded queue.
 
-use crate::axes::{AxisId, ControllerId, PerAxis, PerController};
 use crate::config::Config;
-use crate::input::InputError;
 use crate::lifecycle::{Change, Lifecycle, Phase};
 use crate::links::{LinkFault, Links};
-use crate::log::{Level, LogSender, Logger, RunInfo};
+use crate::log::{LogSender, Logger, RunInfo};
 use crate::motion::AxisPlanners;
 use crate::notify::Notifier;
+use crate::options::{Injection, RunOptions, StopFlags};
 use crate::outcome::{Ending, ExitStatus};
-use crate::profile::Profile;
-use crate::program::{Program, ProgramChange};
-use crate::rig::Rig;
-use crate::run_plan::RunPlan;
+use crate::rig_link::Rig;
 use crate::setup::Setup;
 use crate::sim::Simulation;
 use crate::telemetry::{Summary, Telemetry};
 use anyhow::Context;
+use format::Level;
+use format::axes::{AxisId, ControllerId, PerAxis, PerController};
+use plan::input::InputError;
+use plan::profile::Profile;
+use plan::program::{Program, ProgramChange};
+use plan::run_plan::RunPlan;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use stepper::clock::{Clock, ManualClock, SharedClock, SystemClock};
@@ -86,139 +88,6 @@ pub enum ConnectError {
         /// The display unit.
         unit: &'static str,
     },
-}
-
-/// What `platformd --profile P ...` was asked to do.
-#[derive(Debug, Clone, Default)]
-pub struct RunOptions {
-    /// Sea-state profile.
-    pub profile: PathBuf,
-    /// Platform config (None: built in).
-    pub config: Option<PathBuf>,
-    /// Run against built-in virtual controllers on pseudo-terminals.
-    pub simulate: bool,
-    /// Ticks back to back on simulated time (with `simulate` only).
-    pub fast: bool,
-    /// Sea time at which the motion ramps out, s (None: until stopped).
-    pub duration_s: Option<f64>,
-    /// Log directory (overrides the config).
-    pub log_dir: Option<PathBuf>,
-    /// Faults to inject into the virtual controllers (with `simulate` only).
-    pub inject: Vec<Injection>,
-    /// A campaign file to run instead of `profile` (`--campaign`).
-    pub campaign: Option<PathBuf>,
-    /// The campaign's segment (label or number from 1) to start at (`--resume-at`).
-    pub resume_at: Option<String>,
-    /// Run the simulated terminal against the feed and the receiver (`--sim-terminal`, with
-    /// `simulate` only).
-    pub sim_terminal: bool,
-    /// Skip homing (`--no-home`, for benches): the counters are trusted as they are.
-    pub no_home: bool,
-    /// Serve the live view here (`--live`; overrides `[live]`).
-    pub live: Option<std::net::SocketAddr>,
-    /// How much the console says (`-q`, `-v`).
-    pub verbosity: crate::console::Verbosity,
-}
-
-/// A malformed `--inject-fault` value.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error(
-    "--inject-fault {0}: expected CONTROLLER:KIND@SECONDS with CONTROLLER a or b, KIND stall, hang-up, drop, corrupt, delay or dead-switch, SECONDS >= 0"
-)]
-pub struct BadInjection(String);
-
-/// A fault injected into a virtual controller at a given run time (`--inject-fault`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Injection {
-    /// Run time (since the start, simulated under `--fast`) at which it is injected.
-    pub at: Duration,
-    /// Which controller.
-    pub controller: ControllerId,
-    /// The fault.
-    pub fault: stepper::virtual_controller::Fault,
-}
-
-impl Injection {
-    /// Parses `CONTROLLER:KIND@SECONDS`: controller `a` or `b`; kind `stall`, `hang-up`,
-    /// `drop` (the next 5 replies), `corrupt` (the next 5 replies), `delay` (the next 5
-    /// replies by a tick and a half, as a fraction of a 50 Hz tick: 30 ms) or `dead-switch`
-    /// (the controller's lower limit switches never trip from then on: homing never ends).
-    pub fn parse(s: &str) -> Result<Injection, BadInjection> {
-        use stepper::virtual_controller::Fault;
-        let bad = || BadInjection(s.to_owned());
-        let (who, rest) = s.split_once(':').ok_or_else(bad)?;
-        let (kind, at) = rest.split_once('@').ok_or_else(bad)?;
-        let controller = ControllerId::from_key(who).ok_or_else(bad)?;
-        let fault = match kind {
-            "stall" => Fault::Stall,
-            "hang-up" => Fault::HangUp,
-            "dead-switch" => Fault::DeadSwitches,
-            "drop" => Fault::DropReplies(5),
-            "corrupt" => Fault::CorruptReplies(5),
-            "delay" => Fault::DelayReplies {
-                count: 5,
-                delay: Duration::from_millis(30),
-            },
-            _ => return Err(bad()),
-        };
-        let secs: f64 = at.parse().map_err(|_| bad())?;
-        let at = Duration::try_from_secs_f64(secs).map_err(|_| bad())?;
-        Ok(Injection {
-            at,
-            controller,
-            fault,
-        })
-    }
-
-    /// The fault in the words of `--inject-fault`: `stall`, `delay (the next 5 replies by 30
-    /// ms each)`, ...
-    pub fn describe_fault(&self) -> String {
-        use stepper::virtual_controller::Fault;
-        match self.fault {
-            Fault::Stall => "stall".into(),
-            Fault::Resume => "resume".into(),
-            Fault::HangUp => "hang-up".into(),
-            Fault::DeadSwitches => "dead-switch (the lower limit switches never trip)".into(),
-            Fault::DropReplies(n) => format!("drop (the next {n} replies)"),
-            Fault::CorruptReplies(n) => format!("corrupt (the next {n} replies)"),
-            Fault::DelayReplies { count, delay } => format!(
-                "delay (the next {count} replies by {} ms each)",
-                delay.as_millis()
-            ),
-        }
-    }
-}
-
-/// Stop requests and hang-ups, counted by the signal thread (or a test).
-#[derive(Debug, Default)]
-pub struct StopFlags {
-    /// SIGTERM and SIGINT received.
-    pub stop_requests: AtomicU32,
-    /// SIGHUP received.
-    pub hangups: AtomicU32,
-}
-
-impl StopFlags {
-    /// Installs a thread that counts SIGTERM, SIGINT and SIGHUP into a new set of flags.
-    pub fn install() -> anyhow::Result<Arc<StopFlags>> {
-        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-        let flags = Arc::new(StopFlags::default());
-        let mut signals = signal_hook::iterator::Signals::new([SIGTERM, SIGINT, SIGHUP])
-            .context("cannot install signal handlers")?;
-        let f = flags.clone();
-        std::thread::Builder::new()
-            .name("platformd-signals".into())
-            .spawn(move || {
-                for s in signals.forever() {
-                    if s == SIGHUP {
-                        f.hangups.fetch_add(1, Ordering::SeqCst);
-                    } else {
-                        f.stop_requests.fetch_add(1, Ordering::SeqCst);
-                    }
-                }
-            })?;
-        Ok(flags)
-    }
 }
 
 /// The result of a run.
@@ -398,7 +267,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         self.program = program;
     }
 
-    /// Feeds and listens to the terminal under test ([`crate::rig`]) from every tick.
+    /// Feeds and listens to the terminal under test ([`crate::rig_link`]) from every tick.
     pub fn set_rig(&mut self, rig: Rig) {
         self.rig = Some(rig);
     }
@@ -414,7 +283,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
     }
 
     /// The record of the last tick.
-    pub fn record(&self) -> &crate::log::TickRecord {
+    pub fn record(&self) -> &format::TickRecord {
         &self.tel.record
     }
 
@@ -690,7 +559,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         let positions = PerAxis::from_fn(|a| self.tel.record.axes[a.index()].feedback_usteps);
         self.planners.restart_at_rest(&positions);
         let axes = &self.setup.axes;
-        let targets = PerAxis::from_fn(|a| crate::motion::Target {
+        let targets = PerAxis::from_fn(|a| plan::sample::Target {
             position: axes[a].from_usteps(positions[a]),
             velocity: 0.0,
         });
@@ -813,7 +682,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         n: u64,
         deadline: Duration,
         jumped: bool,
-    ) -> Result<PerAxis<crate::motion::Target>, Abort> {
+    ) -> Result<PerAxis<plan::sample::Target>, Abort> {
         // The evaluators re-anchor by themselves after a jump.
         let _ = jumped;
         let (sample, step) = self
@@ -892,14 +761,14 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         );
         self.io.log.segment(
             deadline.as_nanos() as u64,
-            crate::logformat::CampaignSegmentMsg {
+            format::CampaignSegmentMsg {
                 campaign: self.program.name().to_owned(),
                 number: seg.number,
                 label: seg.label.clone(),
                 event: if start {
-                    crate::logformat::SEGMENT_START
+                    format::SEGMENT_START
                 } else {
-                    crate::logformat::SEGMENT_END
+                    format::SEGMENT_END
                 }
                 .to_owned(),
                 sea_t_s: t_s,
@@ -915,7 +784,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         &mut self,
         n: u64,
         deadline: Duration,
-    ) -> Result<Option<PerAxis<crate::motion::Target>>, Abort> {
+    ) -> Result<Option<PerAxis<plan::sample::Target>>, Abort> {
         let planned = self.planners.toward_neutral();
         self.tel.no_motion();
         let reported = AxisId::ALL.into_iter().all(|a| {
@@ -1248,8 +1117,8 @@ fn unfired_injections(pending: &PendingInjections, log: &LogSender) -> Vec<Strin
 }
 
 /// Checks the command line's own values (exit 2, no file named).
-pub fn check_options(opts: &RunOptions) -> Result<(), crate::input::CommandLineError> {
-    use crate::input::CommandLineError as E;
+pub fn check_options(opts: &RunOptions) -> Result<(), plan::input::CommandLineError> {
+    use plan::input::CommandLineError as E;
     if !opts.inject.is_empty() && !opts.simulate {
         return Err(E::new(
             "--inject-fault needs --simulate: faults are injected into the virtual controllers",
@@ -1301,13 +1170,13 @@ fn load_program(
         let profile = Profile::load(&opts.profile)?;
         return Ok((RunPlan::new(profile, config.platform.clone())?, None));
     };
-    let campaign = crate::campaign::Campaign::load(path)?;
+    let campaign = plan::campaign::Campaign::load(path)?;
     let plans = campaign.plan(&config.platform)?;
     let from = match &opts.resume_at {
         None => 0,
         Some(key) => campaign.segment_index(key).ok_or_else(|| {
             let labels: Vec<&str> = campaign.segments.iter().map(|s| s.label.as_str()).collect();
-            crate::input::CommandLineError::new(format!(
+            plan::input::CommandLineError::new(format!(
                 "--resume-at {key}: no such segment in {}: give a label ({}) or a number 1..={}",
                 path.display(),
                 labels.join(", "),
@@ -1369,18 +1238,18 @@ fn start_rig(
     start_unix_ns: u64,
 ) -> anyhow::Result<Option<Rig>> {
     let neutral = |a: AxisId| setup.axes[a].config().neutral_m_or_rad;
-    let rig_opts = crate::rig::RigOptions {
+    let rig_opts = crate::rig_link::RigOptions {
         feed: config.feed.clone(),
         terminal: config.terminal.clone(),
         sim_terminal: opts
             .sim_terminal
-            .then(crate::terminal::sim::SimTerminalConfig::default),
+            .then(rig::terminal::sim::SimTerminalConfig::default),
     };
     Rig::start(
         &rig_opts,
         clock,
         start_unix_ns,
-        crate::feed::PlatformPose {
+        rig::feed::PlatformPose {
             lift_m: neutral(AxisId::Lift),
             swing_rad: neutral(AxisId::Swing),
             rotary_rad: neutral(AxisId::Rotary),
@@ -1464,7 +1333,7 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     let rig = start_rig(opts, &config, &setup, &clock, info.start_unix_ns)?;
     let log_dir = log_dir(opts, &config);
     // Logs a killed run left behind become complete, indexed files before this run starts.
-    let leftovers = crate::log::recover_leftovers(&log_dir);
+    let leftovers = format::recover::recover_leftovers(&log_dir);
     let outputs = start_outputs(opts, &config, &setup, &plan, &log_dir, info, &flags)?;
     let sender = outputs.logger.sender().clone();
     log_start_events(&sender, &leftovers, &plan, program.as_ref(), &setup);
@@ -1550,7 +1419,7 @@ fn start_outputs(
     info: RunInfo,
     flags: &Arc<StopFlags>,
 ) -> anyhow::Result<Outputs> {
-    let scene = crate::scene::SceneGeometry::from_setup(setup);
+    let scene = format::scene::SceneGeometry::from_axes(&setup.axes);
     let live = match opts.live.or(config.live.addr) {
         Some(addr) => Some(
             crate::live::Live::start(addr, info.start_unix_ns, scene)
@@ -1600,7 +1469,7 @@ fn log_start_events(
     sender: &LogSender,
     leftovers: &[(
         PathBuf,
-        Result<crate::log::Recovered, crate::log::RecoverError>,
+        Result<format::recover::Recovered, format::recover::RecoverError>,
     )],
     plan: &RunPlan,
     program: Option<&Program>,

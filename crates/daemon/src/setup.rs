@@ -2,9 +2,9 @@
 //! bandwidth, reply timeouts), so that nothing is validated or built twice. Every refusal is an
 //! [`InputError`] (exit status 2) naming the config file and key.
 
-use crate::axes::{AxisId, ControllerId, PerAxis, PerController};
 use crate::config::Config;
-use crate::input::InputError;
+use format::axes::{AxisId, ControllerId, PerAxis, PerController};
+use plan::input::InputError;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use stepper::axis::Axis;

@@ -1,8 +1,8 @@
 //! `--simulate`: virtual controllers (the protocol's reference implementation) serving
 //! pseudo-terminal pairs; the daemon opens their paths like real serial ports.
 
-use crate::axes::{ControllerId, PerAxis, PerController};
 use anyhow::Context;
+use format::axes::{ControllerId, PerAxis, PerController};
 use std::sync::Arc;
 use stepper::axis::Axis;
 use stepper::clock::SharedClock;

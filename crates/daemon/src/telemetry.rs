@@ -1,12 +1,12 @@
 //! Telemetry: the per-tick record handed to the logger, the run's summary accumulators, and the
 //! texts of the run's events. Allocation-free per tick except for rare events (episode starts).
 
-use crate::axes::{AxisId, PerAxis};
-use crate::lifecycle::Phase;
-use crate::log::TickRecord;
-use crate::motion::{MotionSample, Target};
 use crate::outcome::Ending;
 use crate::stats::{ErrorStats, Histogram};
+use format::Phase;
+use format::TickRecord;
+use format::axes::{AxisId, PerAxis};
+use plan::sample::{MotionSample, Target};
 use std::path::PathBuf;
 use stepper::planner::{LimitFlags, PlannerOutput};
 

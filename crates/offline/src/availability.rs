@@ -20,7 +20,7 @@
 //! - RSSI and BER statistics are over the records in the segment that carry them (not
 //!   time-weighted).
 
-use daemon::terminal::LinkState;
+use format::LinkState;
 
 /// One `/terminal/link` record.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,6 +1,6 @@
 //! The offline tools' error.
 
-use daemon::input::InputError;
+use plan::input::InputError;
 use std::path::{Path, PathBuf};
 
 /// Why an offline tool failed.

@@ -12,13 +12,13 @@
 //! ([`super::sweep::sweep`]): average amplitude as defined in [`super::amplitude`], with the
 //! Rayleigh value and the significant amplitude beside it.
 
-use crate::FiguresArgs;
+use crate::FiguresOptions;
 use crate::GradeTable;
 use crate::amplitude::MODEL_REALISATIONS;
 use crate::plot::{Chart, LegendAt, Line, render};
 use crate::sweep::{SweepRow, base_profile, grade_profile, sweep_on};
 use crate::{OfflineError, Result};
-use daemon::profile::Profile;
+use plan::profile::Profile;
 use std::fmt::Write as _;
 use std::path::Path;
 use wave::{Band, Components, Dof, ModelConfig, Spectrum};
@@ -190,7 +190,7 @@ fn band_text(p: &Profile) -> String {
         b.omega_max_rad_s,
         b.d_omega_rad_s,
         p.model.heading_rad.to_degrees(),
-        daemon::run_plan::encounter_name(p.model.encounter)
+        plan::run_plan::encounter_name(p.model.encounter)
     )
 }
 
@@ -202,7 +202,7 @@ fn response_text(p: &Profile, dof: Dof) -> String {
         m.response.natural_period_s,
         m.response.damping,
         m.response.correction,
-        daemon::run_plan::excitation_name(m.excitation)
+        plan::run_plan::excitation_name(m.excitation)
     )
 }
 
@@ -458,7 +458,7 @@ pub fn fig6_to_9(base: &Profile) -> Result<[Figure; 4]> {
 
 /// [`fig6_to_9`] with each grade's wind speed from `table`.
 pub fn fig6_to_9_in(base: &Profile, table: GradeTable) -> Result<[Figure; 4]> {
-    let platform = daemon::platform::Platform::builtin();
+    let platform = plan::platform::Platform::builtin();
     let by_wind = sweep_on(
         base,
         &platform,
@@ -643,7 +643,7 @@ pub fn figures_md(base: &Profile, figures: &[Figure]) -> String {
 }
 
 /// Runs `platformd figures --out DIR`.
-pub fn run(args: &FiguresArgs) -> Result<()> {
+pub fn run(args: &FiguresOptions) -> Result<()> {
     std::fs::create_dir_all(&args.out).map_err(OfflineError::write(&args.out))?;
     let base = base_profile()?;
     let figures = all_figures_with(&base, args.grades)?;

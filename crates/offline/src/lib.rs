@@ -5,14 +5,17 @@
 //!
 //! [`figures`] reproduces the paper's figures from the model (PNG + CSV, [`plot`] draws them
 //! with an embedded DejaVu font, no system font needed); [`sweep`] plans every combination of
-//! wind and ship speed grades with `daemon::run_plan::RunPlan`; [`report`] reads a run's MCAP
-//! log through `daemon::logformat` (the one definition of the log's topics and messages) and
-//! judges it; [`amplitude`] is the one definition of the paper's "average amplitude". The
-//! `platformd` binary exposes them as `platformd figures`, `sweep` and `report` with the
-//! argument structs below (`docs/offline.md`).
+//! wind and ship speed grades with `plan::run_plan::RunPlan`; [`report`] reads a run's MCAP
+//! log through the `format` crate (the one definition of the log's topics and messages) and
+//! judges it; [`synth`] writes a plan's long series as CSV or Parquet; [`amplitude`] is the one definition of the paper's "average amplitude". The
+//! `platformd` binary exposes them as `platformd figures`, `sweep`, `report` and `synth`,
+//! turning its flags into the option structs below (`docs/offline.md`).
+//!
+//! **Depends on** `plan`, `format`, `rig` and `wave`; never on `daemon` (nothing here runs the
+//! platform, opens a serial port or reads a clock to pace anything) or a command-line parser.
 
-use clap::{Args, ValueEnum};
 pub use error::{OfflineError, Result};
+use plan::platform::Platform;
 use std::path::PathBuf;
 
 pub mod amplitude;
@@ -22,22 +25,21 @@ pub mod figures;
 pub mod link_report;
 pub mod plot;
 pub mod report;
+pub mod run_log;
 pub mod sweep;
+pub mod synth;
 
-/// `platformd figures --out DIR`.
-#[derive(Args, Debug, Clone)]
-pub struct FiguresArgs {
+/// `platformd figures`: where to write and which grade table.
+#[derive(Debug, Clone)]
+pub struct FiguresOptions {
     /// Directory to write the PNGs, CSVs and figures.md into (created if missing).
-    #[arg(long)]
     pub out: PathBuf,
-    /// Wind speed of each grade in Figs. 6-9: the midpoint of the WMO Beaufort bounds (wmo) or
-    /// of Table I as the paper prints it (paper).
-    #[arg(long, value_enum, default_value_t = GradeTable::Wmo)]
+    /// Wind speed of each grade in Figs. 6-9.
     pub grades: GradeTable,
 }
 
 /// Which table turns a wind grade into a wind speed (each grade is its range's midpoint).
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum GradeTable {
     /// The WMO Beaufort bounds, which fix Table I's typos (`wave::grades::WIND_GRADES`).
     #[default]
@@ -46,33 +48,27 @@ pub enum GradeTable {
     Paper,
 }
 
-/// `platformd sweep`.
-#[derive(Args, Debug, Clone)]
-pub struct SweepArgs {
-    /// Base profile whose wind and ship speed are replaced by each grade.
-    #[arg(long)]
+/// `platformd sweep`: the base profile, the platform, the grades and the output format.
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    /// Base profile whose wind and ship speed are replaced by each grade (None: the built-in
+    /// paper example).
     pub profile: Option<PathBuf>,
-    /// Platform config (TOML, see configs/platform.toml) whose travel and limits the scale fit
-    /// uses; default: the built-in paper platform.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Wind speed of each grade: midpoint of the WMO Beaufort bounds (wmo) or of Table I as
-    /// the paper prints it (paper).
-    #[arg(long, value_enum, default_value_t = GradeTable::Wmo)]
+    /// The platform whose travel and limits the scale fit uses (the user's config's, read by
+    /// the caller, or [`Platform::builtin`]).
+    pub platform: Platform,
+    /// Wind speed of each grade.
     pub grades: GradeTable,
     /// Wind grades, as `A-B` or a comma list.
-    #[arg(long, default_value = "1-12")]
     pub wind_grades: String,
     /// Ship speed grades, as `A-B` or a comma list.
-    #[arg(long, default_value = "1-5")]
     pub speed_grades: String,
     /// Output format.
-    #[arg(long, value_enum, default_value_t = SweepFormat::Csv)]
     pub format: SweepFormat,
 }
 
 /// Output format of `platformd sweep`.
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SweepFormat {
     /// Comma-separated values, SI units, one row per combination.
     Csv,
@@ -81,11 +77,10 @@ pub enum SweepFormat {
 }
 
 /// `platformd report RUN.mcap --out DIR`.
-#[derive(Args, Debug, Clone)]
-pub struct ReportArgs {
+#[derive(Debug, Clone)]
+pub struct ReportOptions {
     /// The run's MCAP log.
     pub log: PathBuf,
     /// Directory to write the plots and report.md into.
-    #[arg(long)]
     pub out: PathBuf,
 }

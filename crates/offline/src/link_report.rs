@@ -15,10 +15,11 @@
 use crate::Result;
 use crate::availability::{Availability, LinkRecord, SegmentSpan, availability};
 use crate::plot::{Chart, Line, render};
-use crate::report::RunLog;
-use daemon::axes::AxisId;
-use daemon::logformat::{METADATA_PLATFORM, METADATA_TEXT_KEY, SEGMENT_END, SEGMENT_START};
-use daemon::terminal::{DEFAULT_SILENCE_S, LinkState, TerminalConfig};
+use crate::run_log::RunLog;
+use format::LinkState;
+use format::axes::AxisId;
+use format::{METADATA_PLATFORM, METADATA_TEXT_KEY, SEGMENT_END, SEGMENT_START};
+use rig::terminal::{DEFAULT_SILENCE_S, TerminalConfig};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -198,7 +199,7 @@ pub fn write(log: &RunLog, out: &Path) -> Result<Option<String>> {
         return Ok(None);
     }
     let rows = per_segment(log).map_err(|e| {
-        crate::OfflineError::from(daemon::input::InputError::file(out, e.to_string()))
+        crate::OfflineError::from(plan::input::InputError::file(out, e.to_string()))
     })?;
     let mut md = String::from("\n## Terminal link\n\n");
     let _ = writeln!(
@@ -353,7 +354,7 @@ mod tests {
     // outage. The swing turns at 0.01 rad/s: the rate at every onset is 0.573 deg/s.
     #[test]
     fn synthetic_log_with_known_outages_gives_exact_numbers() {
-        use daemon::logformat::{CampaignSegmentMsg, METADATA_RUN, RunMetadata, TerminalLinkMsg};
+        use format::{CampaignSegmentMsg, LinkStatus, METADATA_RUN, RunMetadata};
         let start: u64 = 1_000_000_000_000;
         let ns = |t: f64| start + (t * 1e9).round() as u64;
         let mut log = RunLog::default();
@@ -402,7 +403,7 @@ mod tests {
             if let Some(state) = state_at(t) {
                 log.links.push((
                     ns(t),
-                    TerminalLinkMsg {
+                    LinkStatus {
                         state,
                         arrival_unix_ns: ns(t),
                         terminal_t_s: None,

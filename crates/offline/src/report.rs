@@ -24,25 +24,22 @@
 //! Average amplitudes are those of [`super::amplitude`], on each axis position minus the mean
 //! of its target over the `run` phase; their spread comes from contiguous stretches of the run.
 
-use crate::ReportArgs;
+use crate::ReportOptions;
 use crate::amplitude::AmplitudeEstimate;
 use crate::plot::{Bars, Chart, Line, render};
 use crate::{OfflineError, Result};
-use daemon::axes::{AxisId, AxisKind, ControllerId};
-use daemon::lifecycle::Phase;
-use daemon::logformat::{
-    ATTACHMENT_PLAN, ControllerStatusMsg, Level, METADATA_RECOVERED, METADATA_RUN, Message,
-    RecoveredMetadata, RunMetadata, Topic, phase_name,
-};
-use mcap::records::Record;
+use format::Phase;
+use format::axes::{AxisId, AxisKind, ControllerId};
+use format::{ControllerStatusMsg, Level, RunMetadata};
 use rustfft::FftPlanner;
 use rustfft::num_complex::Complex64;
 use serde_json::Value;
-use std::collections::{BTreeMap, HashMap};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
 use wave::Dof;
+
+pub use crate::run_log::{Event, RunLog, TickRow, read_log};
 
 /// Stretches of the run phase that the average amplitude's spread is taken over.
 pub const AMPLITUDE_GROUPS: usize = 8;
@@ -53,194 +50,6 @@ pub const MIN_WAVES_TO_JUDGE: usize = 5 * AMPLITUDE_GROUPS;
 
 /// The paper's average wave-amplitude error bound, %.
 pub const PAPER_AMPLITUDE_ERROR_PCT: f64 = 0.47;
-
-/// One tick, joined across topics by log time. SI units (m, rad, s).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct TickRow {
-    /// Log time, ns (Unix).
-    pub log_ns: u64,
-    /// Lifecycle phase; None if the target message is missing.
-    pub phase: Option<Phase>,
-    /// Ship position: surge, sway, heave (m), roll, pitch, yaw (rad); None if not logged.
-    pub ship: Option<[f64; 6]>,
-    /// Axis targets, level, lift, swing, rotary.
-    pub target: Option<[f64; 4]>,
-    /// Axis commands.
-    pub command: Option<[f64; 4]>,
-    /// Whether a planner limit shaped each axis' command.
-    pub limiting: [bool; 4],
-    /// Axis feedback.
-    pub feedback: Option<[f64; 4]>,
-    /// Wake-up jitter, ns.
-    pub wake_jitter_ns: Option<i64>,
-    /// Compute time, ns.
-    pub compute_ns: Option<u64>,
-    /// Ticks skipped so far.
-    pub missed_ticks: Option<u64>,
-}
-
-/// One `/events` message.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Event {
-    /// Log time, ns (Unix).
-    pub log_ns: u64,
-    /// Severity.
-    pub level: Level,
-    /// Text.
-    pub message: String,
-}
-
-/// What a log holds.
-#[derive(Debug, Clone, Default)]
-pub struct RunLog {
-    /// Ticks in log-time order.
-    pub ticks: Vec<TickRow>,
-    /// Events in order.
-    pub events: Vec<Event>,
-    /// Metadata records by name (`run`, `profile`, `platform`, and `recovered` in a log
-    /// rebuilt by `platformd recover`).
-    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
-    /// The plan attachment (`plan.json`), if present.
-    pub plan: Option<Value>,
-    /// None for a complete log; otherwise why it counts as truncated.
-    pub truncated: Option<String>,
-    /// Messages read.
-    pub messages: u64,
-    /// Messages on a known topic that did not decode as its message struct.
-    pub undecoded: u64,
-    /// `/terminal/link` records with their log time, ns (Unix), in log order.
-    pub links: Vec<(u64, daemon::logformat::TerminalLinkMsg)>,
-    /// `/campaign/segment` messages with their log time, ns (Unix), in log order.
-    pub segments: Vec<(u64, daemon::logformat::CampaignSegmentMsg)>,
-    /// Per controller ([`ControllerId::ALL`] order), its logged status reports in order (a
-    /// polled controller: GRBL; empty for the native driver).
-    pub controller_status: [Vec<ControllerStatusMsg>; 2],
-}
-
-impl RunLog {
-    /// The `run` metadata record, if present and readable.
-    pub fn run_metadata(&self) -> Option<RunMetadata> {
-        RunMetadata::from_map(self.metadata.get(METADATA_RUN)?).ok()
-    }
-
-    /// The `recovered` metadata record of a log rebuilt by `platformd recover`.
-    pub fn recovered(&self) -> Option<RecoveredMetadata> {
-        RecoveredMetadata::from_map(self.metadata.get(METADATA_RECOVERED)?).ok()
-    }
-
-    /// Tick rate from the `run` metadata, Hz.
-    pub fn tick_hz(&self) -> Option<f64> {
-        self.run_metadata().map(|m| m.tick_hz)
-    }
-
-    /// Start of the run (Unix ns) from the metadata, else the first tick's log time.
-    pub fn start_ns(&self) -> u64 {
-        self.run_metadata()
-            .map(|m| m.start_unix_ns)
-            .or_else(|| self.ticks.first().map(|t| t.log_ns))
-            .unwrap_or(0)
-    }
-}
-
-/// Reads a log from its bytes. Never fails on a damaged tail: reading stops at the first
-/// unreadable record and the log is marked truncated. Messages that do not decode as their
-/// topic's struct are counted ([`RunLog::undecoded`]) and skipped.
-pub fn read_log(bytes: &[u8]) -> std::result::Result<RunLog, mcap::McapError> {
-    let options = mcap::read::Options::IgnoreEndMagic.into();
-    let reader = mcap::read::ChunkFlattener::new_with_options(bytes, options)?;
-    let mut log = RunLog::default();
-    let mut topics: HashMap<u16, Topic> = HashMap::new();
-    let mut rows: BTreeMap<u64, TickRow> = BTreeMap::new();
-    let mut data_end = false;
-    let mut footer = false;
-    for record in reader {
-        let record = match record {
-            Ok(r) => r,
-            Err(e) => {
-                log.truncated = Some(format!("the file stops in the middle of a record ({e})"));
-                break;
-            }
-        };
-        match record {
-            Record::Channel(c) => {
-                if let Some(t) = Topic::from_name(&c.topic) {
-                    topics.insert(c.id, t);
-                }
-            }
-            Record::Metadata(m) => {
-                log.metadata.insert(m.name, m.metadata);
-            }
-            Record::Attachment { header, data, .. } if header.name == ATTACHMENT_PLAN => {
-                log.plan = serde_json::from_slice(&data).ok();
-            }
-            Record::DataEnd(_) => data_end = true,
-            Record::Footer(_) => footer = true,
-            Record::Message { header, data } => {
-                log.messages += 1;
-                let Some(&topic) = topics.get(&header.channel_id) else {
-                    continue;
-                };
-                let Ok(message) = Message::decode(topic, &data) else {
-                    log.undecoded += 1;
-                    continue;
-                };
-                let t = header.log_time;
-                let row = || TickRow {
-                    log_ns: t,
-                    ..TickRow::default()
-                };
-                match message {
-                    Message::ShipMotion(m) => {
-                        rows.entry(t).or_insert_with(row).ship = Some(m.position());
-                    }
-                    Message::PlatformTarget(m) => {
-                        let r = rows.entry(t).or_insert_with(row);
-                        r.target = Some(m.axes.0.map(|_, a| a.position).0);
-                        r.phase = Some(m.phase);
-                    }
-                    Message::PlatformCommand(m) => {
-                        let r = rows.entry(t).or_insert_with(row);
-                        r.command = Some(m.axes.0.map(|_, a| a.position).0);
-                        r.limiting = m.axes.0.map(|_, a| a.limiting).0;
-                    }
-                    Message::PlatformFeedback(m) => {
-                        rows.entry(t).or_insert_with(row).feedback =
-                            Some(m.axes.0.map(|_, a| a.position).0);
-                    }
-                    Message::Tick(m) => {
-                        let r = rows.entry(t).or_insert_with(row);
-                        r.wake_jitter_ns = Some(m.wake_jitter_ns);
-                        r.compute_ns = Some(m.compute_ns);
-                        r.missed_ticks = Some(m.missed_ticks);
-                    }
-                    Message::Event(e) => log.events.push(Event {
-                        log_ns: t,
-                        level: e.level,
-                        message: e.message,
-                    }),
-                    Message::TerminalLink(m) => log.links.push((t, m)),
-                    Message::CampaignSegment(m) => log.segments.push((t, m)),
-                    Message::ControllerStatus(c, m) => {
-                        log.controller_status[c.index()].push(*m);
-                    }
-                    Message::TerminalMotion(_) | Message::Tf(_) | Message::Scene(_) => {}
-                }
-            }
-            _ => {}
-        }
-    }
-    if log.truncated.is_none() && !(data_end && footer) {
-        log.truncated = Some(if data_end {
-            "the file has no footer (summary missing)".into()
-        } else {
-            "the file ends before its data-end record: the run was cut short (a killed daemon leaves NAME.mcap.partial; `platformd recover` rebuilds it)".into()
-        });
-    }
-    // A tick is complete when its target, command and feedback all arrived (a cut may leave the
-    // last one partial).
-    log.ticks = rows.into_values().collect();
-    Ok(log)
-}
 
 /// Welch estimate of the one-sided power spectral density of `x` sampled at `rate_hz`, per
 /// rad/s (so sum S dw = variance): Hann window, segments of `segment` samples (a power of two
@@ -652,7 +461,7 @@ pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
             let _ = writeln!(
                 csv,
                 "{ts},{},{},{},{},{:e},{:e}",
-                t.phase.map(phase_name).unwrap_or_default(),
+                t.phase.map(Phase::name).unwrap_or_default(),
                 a[i],
                 b[i],
                 c[i],
@@ -1107,14 +916,14 @@ pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
 }
 
 /// Runs `platformd report RUN.mcap --out DIR`.
-pub fn run(args: &ReportArgs) -> Result<()> {
+pub fn run(args: &ReportOptions) -> Result<()> {
     let bytes = std::fs::read(&args.log).map_err(|e| {
-        daemon::input::InputError::file(&args.log, format!("cannot read the log: {e}"))
+        plan::input::InputError::file(&args.log, format!("cannot read the log: {e}"))
     })?;
     let log = read_log(&bytes)
-        .map_err(|e| daemon::input::InputError::file(&args.log, format!("not an MCAP log: {e}")))?;
+        .map_err(|e| plan::input::InputError::file(&args.log, format!("not an MCAP log: {e}")))?;
     if log.ticks.is_empty() {
-        return Err(daemon::input::InputError::file(
+        return Err(plan::input::InputError::file(
             &args.log,
             "the log holds no tick: nothing to report",
         )
@@ -1166,7 +975,7 @@ mod tests {
     }
 
     fn status(report: u64, fe: Option<[f64; 2]>, lag_s: Option<f64>) -> ControllerStatusMsg {
-        let axis = |name: &str, unit: &str, e: Option<f64>| daemon::logformat::ControllerAxisMsg {
+        let axis = |name: &str, unit: &str, e: Option<f64>| format::ControllerAxisMsg {
             axis: name.into(),
             unit: unit.into(),
             machine_position: 0.0,

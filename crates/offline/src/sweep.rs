@@ -11,11 +11,11 @@
 //! `configs/paper-example.toml`, compiled into the binary ([`base_profile`]).
 
 use crate::amplitude::{AmplitudeEstimate, MODEL_REALISATIONS, model_average_amplitudes};
-use crate::{GradeTable, SweepArgs, SweepFormat};
-use daemon::input::InputError;
-use daemon::platform::Platform;
-use daemon::profile::Profile;
-use daemon::run_plan::RunPlan;
+use crate::{GradeTable, SweepFormat, SweepOptions};
+use plan::input::InputError;
+use plan::platform::Platform;
+use plan::profile::Profile;
+use plan::run_plan::RunPlan;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -468,20 +468,16 @@ pub fn write_md(rows: &[SweepRow], w: &mut dyn Write) -> std::io::Result<()> {
 }
 
 /// Runs `platformd sweep`: the table on standard output.
-pub fn run(args: &SweepArgs) -> crate::Result<()> {
+pub fn run(args: &SweepOptions) -> crate::Result<()> {
     let base = match &args.profile {
         Some(p) => Profile::load(p)?,
         None => base_profile()?,
     };
     let wind = parse_grades(&args.wind_grades, 1, 12, "--wind-grades")?;
     let speed = parse_grades(&args.speed_grades, 1, 5, "--speed-grades")?;
-    let platform = match &args.config {
-        Some(c) => daemon::config::Config::load(c)?.platform,
-        None => Platform::builtin(),
-    };
     let rows = sweep_on(
         &base,
-        &platform,
+        &args.platform,
         args.grades,
         &wind,
         &speed,

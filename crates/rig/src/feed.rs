@@ -33,8 +33,8 @@
 //! the sense of θ_Y (eq. 24: right-hand about the link frame's y axis, beam end down) and the
 //! rotary in the sense of θ_Z (counter-clockwise seen from above), as the kinematics command them.
 
-use crate::input::{InputError, from_toml as toml_error};
 use crate::nmea::{self, Hdt, Pashr, SentenceBuf, UtcTime};
+use plan::input::{InputError, from_toml as toml_error};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use serde::Deserialize;

@@ -14,8 +14,6 @@
 //! complete, so a failed run leaves nothing that looks complete (and nothing at all); a path that
 //! exists and is not a regular file (`/dev/null`, a named pipe) is written in place.
 
-use crate::input::{CommandLineError, InputError};
-use crate::run_plan::RunPlan;
 use anyhow::Context;
 use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::column::writer::{ColumnCloseResult, ColumnWriterImpl};
@@ -24,6 +22,8 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::{EnabledStatistics, WriterProperties, WriterPropertiesPtr};
 use parquet::file::writer::{SerializedFileWriter, SerializedPageWriter, TrackedWrite};
 use parquet::schema::types::ColumnDescPtr;
+use plan::input::{CommandLineError, InputError};
+use plan::run_plan::RunPlan;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -51,7 +51,7 @@ const WRITE_BUFFER_BYTES: usize = 1 << 20;
 const ZSTD_LEVEL: i32 = 1;
 
 /// Output format of `platformd synth`.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Format {
     /// Comma-separated text with the header [`HEADER`]; shortest round-trip decimals.
     #[default]
@@ -733,28 +733,25 @@ fn write_to<W: Write + Send>(
         .map_err(|e| anyhow::Error::new(e.into_error()).context("cannot flush the output"))
 }
 
-/// `platformd synth`: checks `duration_s` (>= 0) and `rate_hz` (> 0), plans `profile` on the
-/// platform of `config` (the built-in paper platform when `None`), and writes the series in
-/// `format` to `out` (standard output when `None`). A bad argument is a [`CommandLineError`];
-/// a bad profile or config and an `--out` that cannot be written are [`InputError`]s; all exit
-/// with status 2 and create no file.
+/// `platformd synth`: checks `duration_s` (>= 0) and `rate_hz` (> 0) and writes the series
+/// of `plan` in `format` to `out` (standard output when `None`). A bad argument is a
+/// [`CommandLineError`]; an `--out` that cannot be written is an [`InputError`]; both exit with
+/// status 2 and create no file.
 pub fn run(
-    profile: &Path,
-    config: Option<&Path>,
+    plan: &RunPlan,
     duration_s: f64,
     rate_hz: f64,
     out: Option<&Path>,
     format: Format,
 ) -> anyhow::Result<()> {
     check_arguments(duration_s, rate_hz)?;
-    let plan = RunPlan::load(profile, config)?;
     match out {
         None => {
-            write_to(&plan, duration_s, rate_hz, format, std::io::stdout())?;
+            write_to(plan, duration_s, rate_hz, format, std::io::stdout())?;
         }
         Some(path) => {
             let (dest, file) = Destination::open(path)?;
-            write_to(&plan, duration_s, rate_hz, format, file)
+            write_to(plan, duration_s, rate_hz, format, file)
                 .with_context(|| format!("cannot write {}", path.display()))?;
             dest.commit()?;
         }

@@ -1,12 +1,12 @@
-//! The terminal under test, wired into a run: the ship-sensor feed ([`crate::feed`]) fed from
-//! each tick, the terminal's status receiver ([`crate::terminal`]) drained into
+//! The terminal under test, wired into a run: the ship-sensor feed ([`rig::feed`]) fed from
+//! each tick, the terminal's status receiver ([`rig::terminal`]) drained into
 //! `/terminal/link`, and, with `--sim-terminal`, the simulated terminal between them.
 //!
 //! The tick's part ([`Rig::tick`]) never blocks on real time and never allocates in steady
 //! state: a sample offered to the feed's bounded queue (a full queue drops and counts it) and
 //! the receiver's queue emptied without waiting. On simulated time (`--fast`) the chain is
 //! waited for instead, as the logger is: the feed is paced by the run's time
-//! ([`crate::feed::Pacing::RunTime`]) and, with the simulated terminal, each tick waits (at most
+//! ([`rig::feed::Pacing::RunTime`]) and, with the simulated terminal, each tick waits (at most
 //! [`SYNC_WAIT`] of wall time) until every sentence sent has been read by the simulated terminal
 //! and every status it sent has reached the receiver, so the chain keeps the run's time and a
 //! silence is never an artefact of scheduling.
@@ -15,16 +15,16 @@
 //! ends with the run, needs no process management or port hand-over, and still talks to the
 //! daemon only over loopback UDP sockets, the path a real terminal takes.
 
-use crate::axes::AxisId;
-use crate::feed::{
+use crate::log::LogSender;
+use format::axes::AxisId;
+use format::{Level, LinkState, TickRecord};
+use rig::feed::{
     Feed, FeedConfig, FeedOutput, FeedSource, HeadingFrame, Pacing, PlatformPose,
     attitude_from_platform, attitude_from_ship,
 };
-use crate::log::{Level, LogSender, TickRecord};
-use crate::logformat::TerminalLinkMsg;
-use crate::terminal::sim::{SimProgress, SimStats, SimTerminalConfig};
-use crate::terminal::{
-    LinkState, Terminal, TerminalConfig, TerminalEvent, TerminalInput, TerminalStats, TimeBase,
+use rig::terminal::sim::{SimProgress, SimStats, SimTerminalConfig};
+use rig::terminal::{
+    Terminal, TerminalConfig, TerminalEvent, TerminalInput, TerminalStats, TimeBase,
 };
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::Arc;
@@ -54,10 +54,10 @@ pub struct RigOptions {
 pub enum RigError {
     /// The feed cannot start.
     #[error("[feed]: {0}")]
-    Feed(#[from] crate::feed::FeedError),
+    Feed(#[from] rig::feed::FeedError),
     /// The receiver cannot start.
     #[error("[terminal]: {0}")]
-    Terminal(#[from] crate::terminal::TerminalError),
+    Terminal(#[from] rig::terminal::TerminalError),
     /// The simulated terminal cannot start.
     #[error("--sim-terminal: {0}")]
     Sim(std::io::Error),
@@ -82,9 +82,7 @@ impl SimThread {
         let (s, p) = (stop.clone(), progress.clone());
         let thread = std::thread::Builder::new()
             .name("sim-terminal".into())
-            .spawn(move || {
-                crate::terminal::sim::serve_with(&socket, status_to, config, &s, None, &p)
-            })
+            .spawn(move || rig::terminal::sim::serve_with(&socket, status_to, config, &s, None, &p))
             .map_err(RigError::Sim)?;
         Ok((
             SimThread {
@@ -156,7 +154,7 @@ impl Rig {
         if opts.sim_terminal.is_some() {
             let mut t = terminal_cfg.unwrap_or(TerminalConfig {
                 input: TerminalInput::Udp(([127, 0, 0, 1], 0).into()),
-                silence_s: crate::terminal::DEFAULT_SILENCE_S,
+                silence_s: rig::terminal::DEFAULT_SILENCE_S,
             });
             t.input = TerminalInput::Udp(([127, 0, 0, 1], 0).into());
             terminal_cfg = Some(t);
@@ -248,7 +246,7 @@ impl Rig {
                         LinkState::Down => self.tally.down += 1,
                         LinkState::Unknown => self.tally.unknown += 1,
                     }
-                    log.link(TerminalLinkMsg::new(&s));
+                    log.link(s);
                 }
                 TerminalEvent::Malformed { reason, .. } => {
                     self.tally.malformed_logged += 1;

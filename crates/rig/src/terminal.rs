@@ -24,7 +24,8 @@
 //! line is recorded as it says. Malformed lines do not end a silence.
 
 use crate::feed::{Endpoint, Locator};
-use crate::input::{InputError, from_toml as toml_error};
+use format::{LinkState, LinkStatus};
+use plan::input::{InputError, from_toml as toml_error};
 use serde::Deserialize;
 use serde_json::Value;
 use std::fmt;
@@ -122,73 +123,6 @@ impl TerminalConfig {
             MAX_SILENCE_S,
         )?;
         Ok(Some(TerminalConfig { input, silence_s }))
-    }
-}
-
-/// The link as the terminal reports it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum LinkState {
-    /// The terminal says the link is up.
-    Up,
-    /// The terminal says the link is down.
-    Down,
-    /// No word from the terminal (start, or a silence past the bound).
-    Unknown,
-}
-
-impl LinkState {
-    /// Every state.
-    pub const ALL: [LinkState; 3] = [LinkState::Up, LinkState::Down, LinkState::Unknown];
-
-    /// Its name in the log and the status lines (`up`, `down`, `unknown`).
-    pub fn name(self) -> &'static str {
-        match self {
-            LinkState::Up => "up",
-            LinkState::Down => "down",
-            LinkState::Unknown => "unknown",
-        }
-    }
-
-    /// The state with that name.
-    pub fn from_name(name: &str) -> Option<LinkState> {
-        LinkState::ALL.into_iter().find(|s| s.name() == name)
-    }
-}
-
-impl fmt::Display for LinkState {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// One status record: a valid line as it arrived, or an `Unknown` at a silence or the start.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LinkStatus {
-    /// The state.
-    pub state: LinkState,
-    /// When the line arrived (for `Unknown`: when the silence passed the bound), Unix ns.
-    pub arrival_unix_ns: u64,
-    /// The terminal's own time stamp (`t_s`), s.
-    pub terminal_t_s: Option<f64>,
-    /// Received power (`rssi_dbm`), dBm.
-    pub rssi_dbm: Option<f64>,
-    /// Bit error ratio (`ber`), 0..=1.
-    pub ber: Option<f64>,
-    /// Pointing error (`pointing_error_urad`), µrad.
-    pub pointing_error_urad: Option<f64>,
-}
-
-impl LinkStatus {
-    /// An `Unknown` record at `arrival_unix_ns`.
-    pub fn unknown(arrival_unix_ns: u64) -> LinkStatus {
-        LinkStatus {
-            state: LinkState::Unknown,
-            arrival_unix_ns,
-            terminal_t_s: None,
-            rssi_dbm: None,
-            ber: None,
-            pointing_error_urad: None,
-        }
     }
 }
 

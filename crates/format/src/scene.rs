@@ -1,5 +1,5 @@
 //! The platform as a 3D model for Foxglove's 3D panel: one `foxglove.SceneUpdate`
-//! ([`crate::logformat::SceneUpdateMsg`] on `/platform/scene`) per tick, posed from the
+//! ([`crate::SceneUpdateMsg`] on `/platform/scene`) per tick, posed from the
 //! positions the controllers reported (feedback), in the `lab` frame (x along the beam at rest,
 //! y along the level station's rail, z up; m, rad).
 //!
@@ -12,12 +12,14 @@
 //! bodies are nominal (the config has no geometry), so the model shows the motion, to scale in
 //! position and angle, not the hardware's shape.
 
-use crate::axes::AxisId;
-use crate::logformat::{
-    Color, CubePrimitive, CylinderPrimitive, DurationMsg, FRAME_LAB, Pose, Quaternion,
-    SceneEntityMsg, SceneUpdateMsg, TickRecord, Time, Vector3,
+use crate::axes::{AxisId, PerAxis};
+use crate::msg::{
+    Color, CubePrimitive, CylinderPrimitive, DurationMsg, Pose, Quaternion, SceneEntityMsg,
+    SceneUpdateMsg, Time, Vector3,
 };
-use crate::setup::Setup;
+use crate::names::FRAME_LAB;
+use crate::record::TickRecord;
+use stepper::axis::Axis;
 
 /// What the model needs of the config: the travel of the two linear axes, m.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,10 +42,10 @@ impl Default for SceneGeometry {
 
 impl SceneGeometry {
     /// The travel of the configured axes (an axis without travel limits keeps the paper's).
-    pub fn from_setup(setup: &Setup) -> SceneGeometry {
+    pub fn from_axes(axes: &PerAxis<Axis>) -> SceneGeometry {
         let d = SceneGeometry::default();
         let travel = |a: AxisId, default: (f64, f64)| {
-            let axis = &setup.axes[a];
+            let axis = &axes[a];
             match (axis.travel_min_usteps(), axis.travel_max_usteps()) {
                 (Some(lo), Some(hi)) => (axis.from_usteps(lo), axis.from_usteps(hi)),
                 _ => default,

@@ -127,16 +127,11 @@ pub struct RunPlan {
 }
 
 impl RunPlan {
-    /// Loads the profile at `profile` and plans it on the platform of the config at `config`
-    /// (`--config`; the built-in paper platform when `None`), so the scale fit and the limits
-    /// are the user's platform. Errors are located in the file they come from (exit status 2).
-    pub fn load(profile: &Path, config: Option<&Path>) -> Result<RunPlan, InputError> {
-        let profile = Profile::load(profile)?;
-        let platform = match config {
-            Some(c) => crate::config::Config::load(c)?.platform,
-            None => Platform::builtin(),
-        };
-        RunPlan::new(profile, platform)
+    /// Loads the profile at `profile` and plans it on `platform` (the one of the user's
+    /// `--config`, which the caller read, or [`Platform::builtin`]), so the scale fit and the
+    /// limits are the user's platform. Errors are located in the profile (exit status 2).
+    pub fn load(profile: &Path, platform: Platform) -> Result<RunPlan, InputError> {
+        RunPlan::new(Profile::load(profile)?, platform)
     }
 
     /// Plans `profile` on `platform`. Errors are located in the profile (exit status 2).

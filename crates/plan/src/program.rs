@@ -20,9 +20,9 @@
 //! a cross-fade waits for its end, so no fade is cut short.
 
 use crate::campaign::{Campaign, SegmentSource, blend, crossfade};
-use crate::lifecycle::Ramp;
-use crate::motion::MotionSample;
 use crate::run_plan::RunPlan;
+use crate::sample::MotionSample;
+use crate::sample::Ramp;
 use std::path::PathBuf;
 use std::time::Duration;
 use wave::TickEvaluator;
@@ -419,8 +419,8 @@ impl Program {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::axes::AxisId;
     use crate::platform::Platform;
+    use format::axes::AxisId;
     use std::path::Path;
 
     fn configs() -> PathBuf {

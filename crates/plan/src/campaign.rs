@@ -38,13 +38,13 @@
 //! time, with w the raised cosine of the lifecycle's ramp (C1: w and dw/dt are continuous, and
 //! dw/dt is 0 at both ends).
 
-use crate::axes::PerAxis;
 use crate::input::{InputError, from_toml};
-use crate::lifecycle::Ramp;
-use crate::motion::Target;
 use crate::platform::Platform;
 use crate::profile::Profile;
 use crate::run_plan::RunPlan;
+use crate::sample::Ramp;
+use crate::sample::Target;
+use format::axes::PerAxis;
 use serde::Deserialize;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -561,7 +561,7 @@ pub fn blend(from: &PerAxis<Target>, to: &PerAxis<Target>, w: Ramp) -> PerAxis<T
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::axes::AxisId;
+    use format::axes::AxisId;
 
     fn configs() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
