@@ -63,13 +63,22 @@
 //! ([`REFUSED_IN_A_ROW_FAULT`]).
 
 pub mod codes;
+mod connect;
+mod counters;
+mod feedback;
+mod jog;
+mod lag;
+mod reader;
 pub mod settings;
+mod setup;
 pub mod status;
+mod stop;
 pub mod stream;
 
-use std::collections::VecDeque;
 use std::time::Duration;
 
+pub use counters::GrblCounters;
+pub use feedback::GrblStatus;
 pub use settings::{
     ExpectedSetting, GrblAxis, GrblSettings, GrblUnits, SettingMismatch, SettingsError,
     SettingsOptions, compare_settings, expected_settings, grbl_axes, parse_setting_line,
@@ -84,9 +93,14 @@ pub use stream::{
 use crate::axis::Axis;
 use crate::clock::SharedClock;
 use crate::driver::{ControllerReport, Driver, DriverError, DriverKind, DriverStats, TickReply};
-use crate::protocol::{AxisMove, AxisStatus, Feedback};
-use crate::transport::{Transport, TransportError};
-use stream::LineBuf;
+use crate::protocol::{AxisMove, Feedback};
+use crate::transport::Transport;
+use connect::Linked;
+use feedback::Reports;
+use jog::JogStream;
+use lag::LagControl;
+use reader::{Event, Reader};
+use stop::SettleWait;
 
 /// Refused jog segments in a row (no `ok` between) that end a stream as a fault.
 ///
@@ -99,9 +113,6 @@ use stream::LineBuf;
 /// limits is the platform's travel set wrong, not noise). A driver that sent bad lines would
 /// have every line refused and fault within two segment periods.
 pub const REFUSED_IN_A_ROW_FAULT: u32 = 2;
-
-/// Planner blocks of GRBL on an Uno (`Bf:15,...` when its planner is empty).
-const PLANNER_BLOCKS: u16 = 15;
 
 /// Queued jog segments that cannot all run between two status reports: at one segment per
 /// [`GrblConfig::segment_s`] (0.1 s) and a feed at most 1.5 times the planned one, three take
@@ -119,11 +130,6 @@ pub const DROPPED_BLOCKS: u16 = 3;
 /// board at rest off its plan (docs/controllers.md, "Lines garbled by the simulator"),
 /// microsteps (the rounding of a target to GRBL's steps is under one).
 pub const DROPPED_SHORT_USTEPS: f64 = 10.0;
-
-/// Jog targets awaiting an answer that the driver keeps, to know the target of each `ok`
-/// (GRBL's 128-byte buffer holds three or four jog lines; the rest of a longer queue would be
-/// left untracked rather than allocated for in the stream).
-const SENT_TARGETS_MAX: usize = 16;
 
 /// GRBL's serial receive buffer on an Uno, bytes (`Bf:..,128` when it is empty).
 const RX_BUFFER_BYTES: u16 = 128;
@@ -328,131 +334,6 @@ impl GrblConfig {
     }
 }
 
-/// The latest status report, converted, with what the driver derived from it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GrblStatus {
-    /// Clock time the report describes (when its `?` was sent), s.
-    pub t_s: f64,
-    /// GRBL's state.
-    pub state: GrblState,
-    /// Platform positions (GRBL work position), microsteps.
-    pub position_usteps: [f64; 2],
-    /// GRBL machine positions of the two axes, mm or deg.
-    pub mpos_units: [f64; 2],
-    /// GRBL's feed, mm/min or deg/min.
-    pub feed_per_min: Option<f64>,
-    /// GRBL's free planner blocks and receive-buffer bytes.
-    pub buffer: Option<BufferState>,
-    /// Bytes sent and not yet answered when the report was read.
-    pub in_flight_bytes: usize,
-    /// This report's own lag, s, where the stream moved enough to tell.
-    pub lag_raw_s: Option<f64>,
-    /// The smoothed lag estimate after this report, s.
-    pub lag_s: Option<f64>,
-    /// Target at the report's time minus reported position, microsteps, while streaming.
-    pub following_error_usteps: Option<[f64; 2]>,
-}
-
-/// Counters of a GRBL link, for the log and the run summary.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct GrblCounters {
-    /// Jog segments sent.
-    pub segments_sent: u64,
-    /// Segments left out because the receive buffer had no room.
-    pub segments_skipped: u64,
-    /// Segment periods with no motion (nothing sent).
-    pub segments_idle: u64,
-    /// Status reports parsed.
-    pub reports_parsed: u64,
-    /// Status reports that did not parse.
-    pub reports_unparsed: u64,
-    /// `ok` answers.
-    pub oks: u64,
-    /// `error:N` answers, but for the `error:8` of dry restarts (`segments_refused`).
-    pub errors: u64,
-    /// Most bytes awaiting `ok`.
-    pub max_in_flight_bytes: usize,
-    /// Sum of squared following errors per axis, microsteps^2.
-    pub following_sq_sum_usteps2: [f64; 2],
-    /// Reports counted in `following_sq_sum_usteps2`.
-    pub following_n: u64,
-    /// Largest lag estimate, s.
-    pub max_lag_s: f64,
-    /// Sum of lag estimates, s (for the mean over `lag_n`).
-    pub lag_sum_s: f64,
-    /// Reports with a lag estimate.
-    pub lag_n: u64,
-    /// Times GRBL took its queued jog as a cycle after its planner ran dry (`error:8`, see
-    /// [`GrblDriver`]'s dry restart) and the stream was held until it was idle again.
-    pub dry_restarts: u64,
-    /// Jog segments GRBL refused with `error:8` during dry restarts.
-    pub segments_refused: u64,
-    /// Segment periods held back (nothing sent) during dry restarts.
-    pub segments_held: u64,
-}
-
-impl GrblCounters {
-    /// RMS following error per axis, microsteps.
-    pub fn following_rms_usteps(&self) -> Option<[f64; 2]> {
-        (self.following_n > 0).then(|| {
-            self.following_sq_sum_usteps2
-                .map(|s| (s / self.following_n as f64).sqrt())
-        })
-    }
-
-    /// Mean lag, s.
-    pub fn mean_lag_s(&self) -> Option<f64> {
-        (self.lag_n > 0).then(|| self.lag_sum_s / self.lag_n as f64)
-    }
-}
-
-/// One line from GRBL, classified.
-#[derive(Debug, Clone, PartialEq)]
-enum Event {
-    Ok,
-    Error(u16),
-    Alarm(u16),
-    Banner(String),
-    Setting(u16, f64),
-    Status,
-}
-
-#[derive(Debug, Clone)]
-struct Linked {
-    letters: [GrblAxis; 2],
-    units: [GrblUnits; 2],
-    /// Vector speed below which the lag is not observable, microsteps/s.
-    min_speed_usteps_per_s: f64,
-    /// Each axis's rate limit, microsteps/s: a report that moved an axis much faster was
-    /// garbled on the line ([`GrblDriver::implausible_jump`]).
-    max_rate_usteps_per_s: [f64; 2],
-}
-
-/// What a stop or a disable waits for ([`GrblDriver::settle`]).
-/// A dry restart under way: GRBL answered a jog segment with `error:8`.
-#[derive(Debug, Clone, Copy)]
-struct DryRestart {
-    since_s: f64,
-    /// Status reports parsed when the `error:8` arrived: only a later one tells the state after.
-    reports_at: u64,
-}
-
-struct SettleWait {
-    /// What GRBL must do, for the timeout's text (`come to rest`).
-    goal: &'static str,
-    /// What was sent, for the timeout's text.
-    after: &'static str,
-    /// Status poll period while waiting, s.
-    poll_s: f64,
-    /// Simulated time's step per round.
-    nap: Duration,
-    /// The command whose `error:N` answer ends the wait as a fault (None: errors expected).
-    refused: Option<&'static str>,
-}
-
-/// How long a status query outside the stream (connect, `query`) waits before it asks again, s.
-const QUERY_RETRY_S: f64 = 0.25;
-
 /// A GRBL 1.1 board driving two platform axes over `T`.
 pub struct GrblDriver<T: Transport> {
     transport: T,
@@ -461,42 +342,14 @@ pub struct GrblDriver<T: Transport> {
     config: GrblConfig,
     clock: SharedClock,
     linked: Option<Linked>,
-    rx: Vec<u8>,
-    events: VecDeque<Event>,
-    counter: CharCounter,
-    history: TargetHistory,
-    line: LineBuf,
-    version: Option<String>,
-    last_message: Option<String>,
-    last_status: Option<GrblStatus>,
-    state_seen: Option<GrblState>,
-    last_error: Option<u16>,
-    fresh: bool,
-    wco: [f64; 3],
-    poll_sent_s: Option<f64>,
-    next_poll_s: f64,
-    last_report_s: f64,
-    next_segment_s: f64,
-    last_sent: Option<TimedTarget>,
-    streaming: bool,
-    ticking: bool,
-    lag_s: Option<f64>,
-    lag_updated_s: Option<f64>,
-    lag_integral_s2: f64,
-    feed_scale: f64,
-    last_moved: Option<(f64, [f64; 2])>,
-    dry_restart: Option<DryRestart>,
-    /// Jog segments refused since the last `ok` (see [`REFUSED_IN_A_ROW_FAULT`]).
-    refused_in_row: u32,
-    /// Targets of the jog segments awaiting an answer, in order, microsteps.
-    sent_targets: VecDeque<[f64; 2]>,
-    /// Target of the last jog segment GRBL accepted (`ok`), microsteps.
-    last_accepted: Option<[f64; 2]>,
-    /// Motion GRBL accepted and did not make ([`GrblDriver::check_dropped_motion`]): the
-    /// fault for the next health check.
-    dropped_motion: Option<DriverError>,
-    /// The last report taken for garbled: (time, position), microsteps.
-    rejected: Option<(f64, [f64; 2])>,
+    /// What arrives from GRBL: the receive buffer, its classified lines, what GRBL said.
+    reader: Reader,
+    /// The jog stream and its character counting.
+    stream: JogStream,
+    /// Status reports and what they tell of GRBL.
+    reports: Reports,
+    /// The lag estimate and its controller.
+    lag: LagControl,
     counters: GrblCounters,
     fault: Option<String>,
     /// The latest report for the log, until taken.
@@ -506,8 +359,8 @@ pub struct GrblDriver<T: Transport> {
 impl<T: Transport> std::fmt::Debug for GrblDriver<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("GrblDriver")
-            .field("version", &self.version)
-            .field("last_status", &self.last_status)
+            .field("version", &self.reader.version)
+            .field("last_status", &self.reports.last_status)
             .field("counters", &self.counters)
             .finish_non_exhaustive()
     }
@@ -517,51 +370,20 @@ fn secs(d: Duration) -> f64 {
     d.as_secs_f64()
 }
 
-fn refused(e: impl std::fmt::Display) -> DriverError {
-    DriverError::Refused(e.to_string())
-}
-
 impl<T: Transport> GrblDriver<T> {
     /// A driver on `transport` (nothing is sent until [`Driver::connect`]); time from `clock`.
     pub fn new(transport: T, config: GrblConfig, clock: SharedClock) -> Self {
-        let keep = config.max_lag_s + config.stall_s + config.lead_s + 1.0;
-        let rx_limit = config.rx_limit_bytes;
+        let stream = JogStream::new(&config);
         Self {
             transport,
             wire_name: String::new(),
             config,
             clock,
             linked: None,
-            rx: Vec::with_capacity(1024),
-            events: VecDeque::with_capacity(64),
-            counter: CharCounter::new(rx_limit),
-            history: TargetHistory::new(keep),
-            line: LineBuf::default(),
-            version: None,
-            last_message: None,
-            last_status: None,
-            state_seen: None,
-            last_error: None,
-            fresh: false,
-            wco: [0.0; 3],
-            poll_sent_s: None,
-            next_poll_s: 0.0,
-            last_report_s: 0.0,
-            next_segment_s: 0.0,
-            last_sent: None,
-            streaming: false,
-            ticking: false,
-            lag_s: None,
-            lag_updated_s: None,
-            lag_integral_s2: 0.0,
-            feed_scale: 1.0,
-            last_moved: None,
-            dry_restart: None,
-            refused_in_row: 0,
-            sent_targets: VecDeque::with_capacity(SENT_TARGETS_MAX),
-            last_accepted: None,
-            dropped_motion: None,
-            rejected: None,
+            reader: Reader::new(),
+            stream,
+            reports: Reports::default(),
+            lag: LagControl::new(),
             counters: GrblCounters::default(),
             fault: None,
             report: None,
@@ -588,22 +410,22 @@ impl<T: Transport> GrblDriver<T> {
 
     /// GRBL's version from its banner (`1.1h`), once connected.
     pub fn version(&self) -> Option<&str> {
-        self.version.as_deref()
+        self.reader.version.as_deref()
     }
 
     /// The latest status report with the lag and following error derived from it.
     pub fn last_status(&self) -> Option<&GrblStatus> {
-        self.last_status.as_ref()
+        self.reports.last_status.as_ref()
     }
 
     /// The code of the last `error:N` GRBL answered (also those expected, as after a stop).
     pub fn last_error(&self) -> Option<u16> {
-        self.last_error
+        self.reader.last_error
     }
 
     /// The last `[MSG:...]` GRBL printed.
     pub fn last_message(&self) -> Option<&str> {
-        self.last_message.as_deref()
+        self.reader.last_message.as_deref()
     }
 
     /// Counters so far.
@@ -613,12 +435,12 @@ impl<T: Transport> GrblDriver<T> {
 
     /// The feed scale the lag controller applies now (1 = as planned).
     pub fn feed_scale(&self) -> f64 {
-        self.feed_scale
+        self.lag.feed_scale
     }
 
     /// Bytes sent and not yet answered.
     pub fn in_flight_bytes(&self) -> usize {
-        self.counter.bytes()
+        self.stream.counter.bytes()
     }
 
     /// The transport, for tests.
@@ -641,988 +463,6 @@ impl<T: Transport> GrblDriver<T> {
         match &self.fault {
             Some(f) => Err(DriverError::Dead(format!("GRBL link faulted earlier: {f}"))),
             None => Ok(()),
-        }
-    }
-
-    // ---- reading ------------------------------------------------------------------------
-
-    /// Reads what arrives within `timeout` (then whatever else is waiting) and handles every
-    /// complete line.
-    fn pump(&mut self, timeout: Duration) -> Result<(), DriverError> {
-        let mut buf = [0u8; 512];
-        let mut wait = timeout;
-        for _ in 0..32 {
-            match self.transport.recv(&mut buf, wait) {
-                Ok(n) => {
-                    self.rx.extend_from_slice(&buf[..n]);
-                    wait = Duration::ZERO;
-                }
-                Err(TransportError::TimedOut) => break,
-                Err(e) => return Err(DriverError::Transport(e)),
-            }
-        }
-        self.handle_lines();
-        Ok(())
-    }
-
-    fn handle_lines(&mut self) {
-        let mut start = 0;
-        while let Some(off) = self.rx[start..].iter().position(|&b| b == b'\n') {
-            let end = start + off;
-            // Copy the line out of the receive buffer (no allocation), then handle it.
-            let mut line = [0u8; 256];
-            let n = (end - start).min(line.len());
-            line[..n].copy_from_slice(&self.rx[start..start + n]);
-            start = end + 1;
-            match core::str::from_utf8(&line[..n]) {
-                Ok(text) => {
-                    let text = text.trim();
-                    if !text.is_empty() {
-                        self.handle_line(text);
-                    }
-                }
-                Err(_) => {
-                    if line[..n].first() == Some(&b'<') {
-                        self.counters.reports_unparsed += 1;
-                    }
-                }
-            }
-        }
-        self.rx.drain(..start);
-        // A line longer than any GRBL sends is noise: drop it rather than grow.
-        if self.rx.len() > 512 {
-            self.rx.clear();
-        }
-    }
-
-    fn handle_line(&mut self, line: &str) {
-        tracing::trace!(target: "grbl::wire", "{} < {line}", self.wire_name);
-        let event = if line == "ok" {
-            self.counter.answered();
-            self.counters.oks += 1;
-            if let Some(t) = self.sent_targets.pop_front() {
-                self.last_accepted = Some(t);
-            }
-            Some(Event::Ok)
-        } else if let Some(code) = line.strip_prefix("error:") {
-            self.counter.answered();
-            self.sent_targets.pop_front();
-            let code = code.trim().parse().unwrap_or(0);
-            self.last_error = Some(code);
-            if self.streaming && code == codes::IDLE_ERROR {
-                self.on_dry_restart();
-            } else {
-                self.counters.errors += 1;
-                tracing::warn!("{}", codes::describe_error(code));
-            }
-            Some(Event::Error(code))
-        } else if let Some(code) = line.strip_prefix("ALARM:") {
-            Some(Event::Alarm(code.trim().parse().unwrap_or(0)))
-        } else if line.starts_with('<') {
-            match parse_status(line) {
-                Ok(r) => match self.on_status(&r) {
-                    Ok(()) => Some(Event::Status),
-                    Err(why) => {
-                        self.counters.reports_unparsed += 1;
-                        tracing::warn!("GRBL status report taken for garbled ({why}): `{line}`");
-                        None
-                    }
-                },
-                Err(e) => {
-                    self.counters.reports_unparsed += 1;
-                    tracing::warn!("{e}");
-                    None
-                }
-            }
-        } else if let Some(rest) = line.strip_prefix("Grbl ") {
-            Some(Event::Banner(rest.to_string()))
-        } else if let Some(msg) = line.strip_prefix("[MSG:") {
-            self.last_message = Some(msg.trim_end_matches(']').to_string());
-            None
-        } else {
-            parse_setting_line(line).map(|(n, v)| Event::Setting(n, v))
-        };
-        if let Some(e) = event {
-            if self.events.len() >= 256 {
-                self.events.pop_front();
-            }
-            self.events.push_back(e);
-        }
-    }
-
-    /// `error:8` to a jog segment while streaming. GRBL 1.1 appends a `$J=` that arrives in
-    /// Jog state without starting the stepper; if the stepper ran out of blocks while that
-    /// line was being parsed, the cycle-stop that follows puts GRBL in Idle with the block
-    /// queued, its auto cycle start runs the queue as a cycle (`Run`), and every `$J=` until it
-    /// is idle again is refused with `error:8` (protocol.c, jog.c). What GRBL then executes is
-    /// the jog segments it had already accepted, so the stream is held, not faulted, until a
-    /// later report shows Idle or Jog with every line answered; past
-    /// [`GrblConfig::stop_timeout_s`] it is a fault (`check_dry_restart`).
-    fn on_dry_restart(&mut self) {
-        self.counters.segments_refused += 1;
-        if self.dry_restart.is_none() {
-            self.counters.dry_restarts += 1;
-            tracing::warn!(
-                "GRBL's planner ran dry as a jog segment arrived: it runs its queued jog as a \
-                 cycle and refused the segment (error:8); holding the stream until it is idle"
-            );
-            self.dry_restart = Some(DryRestart {
-                since_s: self.now_s(),
-                reports_at: self.counters.reports_parsed,
-            });
-        }
-    }
-
-    /// Ends a dry restart once GRBL is back in Idle or Jog with every line answered (the next
-    /// segment then covers the way from its reported position in one period, capped by
-    /// GRBL at its `$11N` rates), or faults when that takes longer than `stop_timeout_s`.
-    fn check_dry_restart(&mut self, now: f64) -> Result<(), DriverError> {
-        let Some(r) = self.dry_restart else {
-            return Ok(());
-        };
-        let state = self.last_status.map(|s| s.state);
-        let answered = self.counter.lines() == 0 && self.counters.reports_parsed > r.reports_at;
-        if answered && matches!(state, Some(GrblState::Idle | GrblState::Jog)) {
-            let pos = self.last_status.map_or([0.0; 2], |s| s.position_usteps);
-            self.last_sent = Some(TimedTarget {
-                t_s: now - self.config.segment_s,
-                usteps: pos,
-            });
-            self.dry_restart = None;
-            return Ok(());
-        }
-        if now - r.since_s > self.config.stop_timeout_s {
-            return Err(DriverError::Dead(format!(
-                "GRBL ran its queued jog as a cycle after its planner ran dry (error:8) and was \
-                 not idle again within {} s (state {})",
-                self.config.stop_timeout_s,
-                state.map_or("no report", |s| s.name())
-            )));
-        }
-        Ok(())
-    }
-
-    /// How far a report may move an axis from the last one, microsteps: twice its rate limit
-    /// over the time between the polls plus 0.1 s (a reply's own delay on the line), and 10
-    /// microsteps. GRBL's status reports carry no checksum, and one with a digit changed
-    /// still parses (seen from grbl-sim: a lift reported at 111.5 mm between two reports at
-    /// 33.7 and 33.5 mm); such a report must not become the feedback.
-    ///
-    /// A report that is far from the last one taken but near the one rejected before it is
-    /// taken: two in a row that agree are GRBL's word (a work offset that changed, say), not
-    /// noise, so one wrong reference cannot make every later report look garbled.
-    fn implausible_jump(&self, pos: [f64; 2], t_s: f64) -> Option<String> {
-        let prev = self.last_status?;
-        let why = self.jump_from(prev.t_s, prev.position_usteps, pos, t_s)?;
-        match self.rejected {
-            Some((t0, p0)) if self.jump_from(t0, p0, pos, t_s).is_none() => None,
-            _ => Some(why),
-        }
-    }
-
-    /// Why `pos` at `t_s` cannot follow `from` at `t0_s`, if it cannot.
-    fn jump_from(&self, t0_s: f64, from: [f64; 2], pos: [f64; 2], t_s: f64) -> Option<String> {
-        let link = self.linked.as_ref()?;
-        let dt = (t_s - t0_s).max(0.0) + 0.1;
-        (0..2).find_map(|i| {
-            let moved = (pos[i] - from[i]).abs();
-            let bound = 2.0 * link.max_rate_usteps_per_s[i] * dt + 10.0;
-            (moved > bound).then(|| {
-                format!(
-                    "axis {} moved {moved:.0} microsteps in {:.3} s, more than the {bound:.0} its rate allows",
-                    link.letters[i].letter(),
-                    dt - 0.1
-                )
-            })
-        })
-    }
-
-    /// A report taken as GRBL's word: its state and work offset are kept, and it counts.
-    fn accept_report(&mut self, state: GrblState, wco: [f64; 3], now: f64) {
-        self.state_seen = Some(state);
-        self.wco = wco;
-        self.last_report_s = now;
-        self.counters.reports_parsed += 1;
-    }
-
-    /// Takes a parsed report: the feedback, the lag and the following error; `Err` (the
-    /// report is not used) where it cannot be true ([`GrblDriver::implausible_jump`]).
-    fn on_status(&mut self, r: &StatusReport) -> Result<(), String> {
-        let now = self.now_s();
-        let t = self.poll_sent_s.take().unwrap_or(now);
-        let wco = r.wco.unwrap_or(self.wco);
-        let mpos = match (r.mpos, r.wpos) {
-            (Some(m), _) => m,
-            (None, Some(w)) => [w[0] + wco[0], w[1] + wco[1], w[2] + wco[2]],
-            (None, None) => return Err("no position".into()), // parse_status refuses this
-        };
-        let Some(link) = &self.linked else {
-            self.accept_report(r.state, wco, now);
-            self.fresh = true;
-            return Ok(());
-        };
-        let mut mpos_units = [0.0; 2];
-        let mut pos = [0.0; 2];
-        for i in 0..2 {
-            let g = link.letters[i].index();
-            mpos_units[i] = mpos[g];
-            pos[i] = link.units[i].to_usteps(mpos[g] - wco[g]);
-        }
-        let min_speed = link.min_speed_usteps_per_s;
-        if self.streaming
-            && let Some(why) = self.implausible_jump(pos, t)
-        {
-            self.rejected = Some((t, pos));
-            return Err(why);
-        }
-        self.rejected = None;
-        self.accept_report(r.state, wco, now);
-        let mut status = GrblStatus {
-            t_s: t,
-            state: r.state,
-            position_usteps: pos,
-            mpos_units,
-            feed_per_min: r.feed_per_min,
-            buffer: r.buffer,
-            in_flight_bytes: self.counter.bytes(),
-            lag_raw_s: None,
-            lag_s: self.lag_s,
-            following_error_usteps: None,
-        };
-        if self.streaming {
-            let c = &self.config;
-            if let Some(target) = self.history.at(t - c.lead_s) {
-                let fe = [target[0] - pos[0], target[1] - pos[1]];
-                status.following_error_usteps = Some(fe);
-                self.counters.following_sq_sum_usteps2[0] += fe[0] * fe[0];
-                self.counters.following_sq_sum_usteps2[1] += fe[1] * fe[1];
-                self.counters.following_n += 1;
-            }
-            let hint = t - self.lag_s.unwrap_or(c.lead_s);
-            let window_start = t - c.max_lag_s - c.stall_s;
-            let matched = self
-                .history
-                .match_position(pos, window_start, t, hint, 2.0)
-                .filter(|m| m.speed_usteps_per_s >= min_speed);
-            if let Some(m) = matched {
-                let raw = t - m.t_s;
-                status.lag_raw_s = Some(raw);
-                let lag = match self.lag_s {
-                    Some(l) => l + 0.2 * (raw - l),
-                    None => raw,
-                };
-                self.lag_s = Some(lag);
-                status.lag_s = Some(lag);
-                self.counters.lag_n += 1;
-                self.counters.lag_sum_s += lag;
-                self.counters.max_lag_s = self.counters.max_lag_s.max(lag);
-                // PI control of the lag at lead_s; the integral is clamped so that it alone
-                // never asks for more than the largest correction (anti-windup).
-                let e = lag - c.lead_s;
-                let dt = self.lag_updated_s.map_or(0.0, |p| (t - p).clamp(0.0, 0.2));
-                self.lag_updated_s = Some(t);
-                if c.lag_integral_gain_per_s2 > 0.0 {
-                    let lim = c.max_feed_correction / c.lag_integral_gain_per_s2;
-                    self.lag_integral_s2 = (self.lag_integral_s2 + e * dt).clamp(-lim, lim);
-                }
-                let corr = (c.lag_gain_per_s * e
-                    + c.lag_integral_gain_per_s2 * self.lag_integral_s2)
-                    .clamp(-c.max_feed_correction, c.max_feed_correction);
-                self.feed_scale = 1.0 + corr;
-            }
-            self.check_dropped_motion(r.state, status.buffer, pos);
-            // Stall: the position frozen for stall_s while the targets moved.
-            match self.last_moved {
-                Some((_, p)) if (pos[0] - p[0]).abs() < 1.5 && (pos[1] - p[1]).abs() < 1.5 => {}
-                _ => self.last_moved = Some((t, pos)),
-            }
-        }
-        self.last_status = Some(status);
-        self.report = Some(self.report_of(&status));
-        self.fresh = true;
-        Ok(())
-    }
-
-    /// `status` for the log, in GRBL's units.
-    fn report_of(&self, status: &GrblStatus) -> ControllerReport {
-        let units = self.linked.as_ref().map(|l| &l.units);
-        let to_units = |i: usize, v: f64| units.map_or(v, |u| u[i].to_units(v));
-        ControllerReport {
-            driver: DriverKind::Grbl,
-            n: self.counters.reports_parsed,
-            t_s: status.t_s,
-            state: status.state.name(),
-            planner_blocks_free: status.buffer.map(|b| b.planner_blocks_free),
-            rx_bytes_free: status.buffer.map(|b| b.rx_bytes_free),
-            in_flight_bytes: u32::try_from(status.in_flight_bytes).unwrap_or(u32::MAX),
-            feed_per_min: status.feed_per_min,
-            units: units.map_or(["?"; 2], |u| [u[0].unit, u[1].unit]),
-            machine_position: status.mpos_units,
-            position: [
-                to_units(0, status.position_usteps[0]),
-                to_units(1, status.position_usteps[1]),
-            ],
-            following_error: status
-                .following_error_usteps
-                .map(|fe| [to_units(0, fe[0]), to_units(1, fe[1])]),
-            lag_raw_s: status.lag_raw_s,
-            lag_s: status.lag_s,
-            feed_scale: self.feed_scale,
-            reports_unparsed: self.counters.reports_unparsed,
-            errors: self.counters.errors,
-            segments_skipped: self.counters.segments_skipped,
-            dry_restarts: self.counters.dry_restarts,
-        }
-    }
-
-    /// Takes the next event, pumping the line until `deadline_s`.
-    fn next_event(&mut self, deadline_s: f64) -> Result<Option<Event>, DriverError> {
-        loop {
-            if let Some(e) = self.events.pop_front() {
-                return Ok(Some(e));
-            }
-            let left = deadline_s - self.now_s();
-            if left <= 0.0 {
-                return Ok(None);
-            }
-            self.pump(Duration::from_secs_f64(left.min(0.05)))?;
-            if self.clock.is_simulated() {
-                self.clock
-                    .sleep_until(self.clock.now() + Duration::from_millis(1));
-            }
-        }
-    }
-
-    // ---- synchronous commands (connect, setup) --------------------------------------------
-
-    fn send_line(&mut self, line: &str) -> Result<(), DriverError> {
-        tracing::trace!(target: "grbl::wire", "{} > {line}", self.wire_name);
-        let mut bytes = Vec::with_capacity(line.len() + 1);
-        bytes.extend_from_slice(line.as_bytes());
-        bytes.push(b'\n');
-        self.transport.send(&bytes)?;
-        self.counter.sent(bytes.len());
-        Ok(())
-    }
-
-    /// Sends `line` and waits for its `ok`; `error:N` and `ALARM:N` are errors. Settings lines
-    /// that arrive meanwhile are collected into `settings`.
-    fn command(
-        &mut self,
-        line: &str,
-        settings: Option<&mut GrblSettings>,
-    ) -> Result<(), DriverError> {
-        self.command_within(line, settings, self.config.reply_timeout_s)
-    }
-
-    /// [`command`](Self::command) waiting at most `timeout_s` for its answer.
-    fn command_within(
-        &mut self,
-        line: &str,
-        mut settings: Option<&mut GrblSettings>,
-        timeout_s: f64,
-    ) -> Result<(), DriverError> {
-        self.send_line(line)?;
-        let deadline = self.now_s() + timeout_s;
-        loop {
-            match self.next_event(deadline)? {
-                Some(Event::Ok) => return Ok(()),
-                Some(Event::Error(c)) => {
-                    return Err(DriverError::Controller(format!(
-                        "GRBL refused `{line}`: {}",
-                        codes::describe_error(c)
-                    )));
-                }
-                Some(Event::Alarm(c)) => {
-                    return Err(DriverError::Controller(codes::describe_alarm(c)));
-                }
-                Some(Event::Setting(n, v)) => {
-                    if let Some(s) = settings.as_deref_mut() {
-                        s.push((n, v));
-                    }
-                }
-                Some(Event::Banner(b)) => {
-                    return Err(DriverError::Controller(format!(
-                        "GRBL reset itself (banner `Grbl {b}`) while answering `{line}`"
-                    )));
-                }
-                Some(Event::Status) => {}
-                None => {
-                    return Err(DriverError::Dead(format!(
-                        "GRBL did not answer `{line}` within {timeout_s} s"
-                    )));
-                }
-            }
-        }
-    }
-
-    /// Sends `?` and waits for a report.
-    fn query_status(&mut self) -> Result<GrblStatus, DriverError> {
-        let wait_s = self.config.dead_after_s.max(0.5);
-        let deadline = self.now_s() + wait_s;
-        // A report lost or garbled on the line (no checksum; seen from grbl-sim at connect) is
-        // asked for again every QUERY_RETRY_S until the deadline.
-        loop {
-            self.poll_sent_s = Some(self.now_s());
-            self.transport.send(&[STATUS_QUERY])?;
-            let round = (self.now_s() + QUERY_RETRY_S).min(deadline);
-            let reported = loop {
-                match self.next_event(round)? {
-                    Some(Event::Status) => break true,
-                    Some(Event::Alarm(c)) => {
-                        return Err(DriverError::Controller(codes::describe_alarm(c)));
-                    }
-                    Some(_) => {}
-                    None => break false,
-                }
-            };
-            if reported {
-                break;
-            }
-            if self.now_s() >= deadline {
-                return Err(DriverError::Dead(format!(
-                    "GRBL sent no status report within {wait_s} s"
-                )));
-            }
-        }
-        self.fresh = false;
-        self.last_status.ok_or_else(|| {
-            DriverError::Dead("GRBL sent a status report before the axes were known".into())
-        })
-    }
-
-    /// Soft reset, banner (version checked), quiet, state; unlock where allowed.
-    fn reset_and_identify(&mut self) -> Result<(), DriverError> {
-        // Drop whatever is waiting (a power-up banner, old answers).
-        self.pump(Duration::from_millis(50))?;
-        self.events.clear();
-        self.counter.clear();
-        let start = self.now_s();
-        let deadline = start + self.config.connect_timeout_s;
-        let mut next_reset = start;
-        let banner = loop {
-            let now = self.now_s();
-            if now >= deadline {
-                return Err(DriverError::Dead(format!(
-                    "no GRBL banner within {} s of a soft reset (0x18)",
-                    self.config.connect_timeout_s
-                )));
-            }
-            if now >= next_reset {
-                self.transport.send(&[SOFT_RESET])?;
-                next_reset = now + 1.0;
-            }
-            if let Some(Event::Banner(b)) = self.next_event(next_reset.min(deadline))? {
-                break b;
-            }
-        };
-        let version = banner.split_whitespace().next().unwrap_or("").to_string();
-        if !version.starts_with("1.1") {
-            return Err(DriverError::Refused(format!(
-                "the controller answered `Grbl {banner}`; this driver speaks GRBL 1.1"
-            )));
-        }
-        self.version = Some(version);
-        // A second banner may follow (a power-up one overtaken by our reset): wait for quiet.
-        let mut quiet_until = self.now_s() + 0.2;
-        while self.now_s() < quiet_until {
-            if let Some(Event::Banner(_)) = self.next_event(quiet_until)? {
-                quiet_until = self.now_s() + 0.2;
-            }
-        }
-        self.events.clear();
-        self.counter.clear();
-        let st = self.query_state()?;
-        if st == GrblState::Alarm {
-            if !self.config.allow_unlock {
-                return Err(DriverError::Refused(format!(
-                    "GRBL is in its alarm lock after a reset ({}); home it or allow `$X` \
-                     (allow_unlock, only with homing off)",
-                    self.last_message.as_deref().unwrap_or("no message")
-                )));
-            }
-            self.command("$X", None)?;
-        }
-        Ok(())
-    }
-
-    /// GRBL's state from a fresh report (before the axes are known).
-    fn query_state(&mut self) -> Result<GrblState, DriverError> {
-        let deadline = self.now_s() + self.config.reply_timeout_s;
-        self.transport.send(&[STATUS_QUERY])?;
-        let mut got = None;
-        while got.is_none() {
-            let Some(e) = self.next_event(deadline)? else {
-                return Err(DriverError::Dead(format!(
-                    "GRBL sent no status report within {} s of `?`",
-                    self.config.reply_timeout_s
-                )));
-            };
-            if e == Event::Status {
-                got = Some(());
-            }
-        }
-        // on_status keeps no state before connect; read it from the last line parsed.
-        Ok(self.state_seen.unwrap_or(GrblState::Idle))
-    }
-
-    // ---- settings (connect, grbl-setup) ---------------------------------------------------
-
-    fn link_for(&self, axes: [&Axis; 2]) -> Result<(Linked, Vec<ExpectedSetting>), DriverError> {
-        self.config
-            .validate()
-            .map_err(|e| DriverError::Refused(e.to_string()))?;
-        let letters = grbl_axes(self.config.axis_letters).map_err(refused)?;
-        let expected = expected_settings(
-            axes,
-            self.config.axis_letters,
-            self.config.settings_options(),
-        )
-        .map_err(refused)?;
-        let units = axes.map(GrblUnits::of);
-        let max_rate = f64::from(axes[0].max_rate_usteps_per_s())
-            .hypot(f64::from(axes[1].max_rate_usteps_per_s()));
-        Ok((
-            Linked {
-                letters,
-                units,
-                min_speed_usteps_per_s: 0.01 * max_rate,
-                max_rate_usteps_per_s: axes.map(|a| f64::from(a.max_rate_usteps_per_s())),
-            },
-            expected,
-        ))
-    }
-
-    /// Reads the `$$` dump.
-    pub fn read_settings(&mut self) -> Result<GrblSettings, DriverError> {
-        let mut seen = GrblSettings::new();
-        self.command("$$", Some(&mut seen))?;
-        Ok(seen)
-    }
-
-    /// Resets the board and compares its `$$` with what `axes` need: the mismatches, each
-    /// with its fix line (empty when all is well). Writes nothing.
-    pub fn check_settings(
-        &mut self,
-        axes: [&Axis; 2],
-    ) -> Result<Vec<SettingMismatch>, DriverError> {
-        let (_, expected) = self.link_for(axes)?;
-        self.reset_and_identify()?;
-        self.settings_mismatches(&expected)
-    }
-
-    /// Reads `$$` and compares it with `expected`. A dump that differs is read once more and
-    /// that second reading is the answer: the line has no checksum, so one garbled setting
-    /// line must not be taken for the board's (a board set wrong says so twice).
-    fn settings_mismatches(
-        &mut self,
-        expected: &[ExpectedSetting],
-    ) -> Result<Vec<SettingMismatch>, DriverError> {
-        let seen = self.read_settings()?;
-        if compare_settings(&seen, expected).is_empty() {
-            return Ok(Vec::new());
-        }
-        let seen = self.read_settings()?;
-        Ok(compare_settings(&seen, expected))
-    }
-
-    /// `platformd grbl-setup`: resets the board, writes the settings `axes` need where they
-    /// differ, and reads them back; returns the lines written. A line GRBL refused, or a value
-    /// that reads back different, is written again in the next of [`SETUP_ROUNDS`] rounds (a
-    /// setting line garbled on the way is refused, `error:1`, or stores a wrong value; writing
-    /// the right value again is harmless). Refuses if they still differ after the last round,
-    /// with what differs and what GRBL said.
-    pub fn setup(&mut self, axes: [&Axis; 2]) -> Result<Vec<String>, DriverError> {
-        let (_, expected) = self.link_for(axes)?;
-        self.reset_and_identify()?;
-        let mut left = self.settings_mismatches(&expected)?;
-        let mut written: Vec<String> = Vec::new();
-        let mut refusals: Vec<String> = Vec::new();
-        for _ in 0..SETUP_ROUNDS {
-            if left.is_empty() {
-                break;
-            }
-            refusals.clear();
-            for line in left.iter().map(SettingMismatch::fix_line) {
-                match self.command(&line, None) {
-                    Ok(()) => {
-                        if !written.contains(&line) {
-                            written.push(line);
-                        }
-                    }
-                    Err(DriverError::Controller(why)) => {
-                        tracing::warn!("{why}; written again in the next round");
-                        refusals.push(why);
-                    }
-                    Err(e) => return Err(e),
-                }
-            }
-            left = self.settings_mismatches(&expected)?;
-        }
-        if left.is_empty() {
-            return Ok(written);
-        }
-        Err(DriverError::Refused(format!(
-            "GRBL settings still differ after writing them {SETUP_ROUNDS} times: {}{}",
-            left.iter()
-                .map(|m| m.to_string())
-                .collect::<Vec<_>>()
-                .join("; "),
-            if refusals.is_empty() {
-                String::new()
-            } else {
-                format!(" ({})", refusals.join("; "))
-            }
-        )))
-    }
-
-    // ---- streaming --------------------------------------------------------------------------
-
-    fn reset_stream(&mut self, now: f64, pos: [f64; 2]) {
-        self.history.clear();
-        self.history.push(TimedTarget {
-            t_s: now,
-            usteps: pos,
-        });
-        self.last_sent = Some(TimedTarget {
-            t_s: now,
-            usteps: pos,
-        });
-        self.next_segment_s = now;
-        self.next_poll_s = now;
-        self.last_report_s = now;
-        self.ticking = false;
-        self.lag_s = None;
-        self.lag_updated_s = None;
-        self.lag_integral_s2 = 0.0;
-        self.feed_scale = 1.0;
-        self.last_moved = None;
-        self.dry_restart = None;
-        self.refused_in_row = 0;
-        self.sent_targets.clear();
-        self.last_accepted = None;
-        self.dropped_motion = None;
-        self.streaming = false;
-    }
-
-    fn poll_if_due(&mut self, now: f64) -> Result<(), DriverError> {
-        if now < self.next_poll_s {
-            return Ok(());
-        }
-        let period = 1.0 / self.config.poll_hz;
-        // At most one `?` outstanding; one unanswered for two periods is given up.
-        if self
-            .poll_sent_s
-            .is_some_and(|sent| now - sent < 2.0 * period)
-        {
-            return Ok(());
-        }
-        self.transport.send(&[STATUS_QUERY])?;
-        self.poll_sent_s = Some(now);
-        self.next_poll_s += period;
-        if self.next_poll_s < now {
-            self.next_poll_s = now + period;
-        }
-        Ok(())
-    }
-
-    fn emit_segment(&mut self, now: f64, target: [f64; 2]) -> Result<(), DriverError> {
-        let Some(link) = &self.linked else {
-            return Ok(());
-        };
-        if self.dry_restart.is_some() {
-            self.counters.segments_held += 1;
-            return Ok(());
-        }
-        let last = self.last_sent.unwrap_or(TimedTarget {
-            t_s: now,
-            usteps: target,
-        });
-        if (target[0] - last.usteps[0]).abs() < 0.5 && (target[1] - last.usteps[1]).abs() < 0.5 {
-            // No motion this period: an implicit empty segment, so the next one's feed is
-            // computed over one period, not over the whole rest.
-            self.last_sent = Some(TimedTarget {
-                t_s: now,
-                usteps: last.usteps,
-            });
-            self.counters.segments_idle += 1;
-            return Ok(());
-        }
-        let from = [
-            link.units[0].to_units(last.usteps[0]),
-            link.units[1].to_units(last.usteps[1]),
-        ];
-        let to = [
-            link.units[0].to_units(target[0]),
-            link.units[1].to_units(target[1]),
-        ];
-        let feed = segment_feed_per_min(from, to, now - last.t_s, self.feed_scale);
-        let len = stream::write_jog_line(
-            &mut self.line,
-            link.letters,
-            [&link.units[0], &link.units[1]],
-            to,
-            feed,
-        )
-        .map_err(|_| DriverError::Refused("a jog line does not fit 128 bytes".into()))?;
-        if !self.counter.fits(len) {
-            self.counters.segments_skipped += 1;
-            return Ok(());
-        }
-        tracing::trace!(
-            target: "grbl::wire",
-            "{} > {}",
-            self.wire_name,
-            String::from_utf8_lossy(self.line.as_bytes()).trim_end()
-        );
-        self.transport.send(self.line.as_bytes())?;
-        self.counter.sent(len);
-        if self.sent_targets.len() < SENT_TARGETS_MAX {
-            self.sent_targets.push_back(target);
-        }
-        self.counters.segments_sent += 1;
-        self.counters.max_in_flight_bytes =
-            self.counters.max_in_flight_bytes.max(self.counter.bytes());
-        self.last_sent = Some(TimedTarget {
-            t_s: now,
-            usteps: target,
-        });
-        self.streaming = true;
-        Ok(())
-    }
-
-    /// Handles the events the streaming path sees; the first fault ends it.
-    fn stream_events(&mut self) -> Result<(), DriverError> {
-        while let Some(e) = self.events.pop_front() {
-            match e {
-                Event::Ok => self.refused_in_row = 0,
-                Event::Status | Event::Setting(..) => {}
-                // Counted and held by `on_dry_restart`.
-                Event::Error(codes::IDLE_ERROR) if self.dry_restart.is_some() => {}
-                Event::Error(c) => {
-                    self.refused_in_row += 1;
-                    if c == codes::TRAVEL_EXCEEDED || self.refused_in_row >= REFUSED_IN_A_ROW_FAULT
-                    {
-                        return Err(DriverError::Controller(format!(
-                            "GRBL refused {}: {}",
-                            if self.refused_in_row > 1 {
-                                format!("{} jog segments in a row", self.refused_in_row)
-                            } else {
-                                "a jog segment".to_string()
-                            },
-                            codes::describe_error(c)
-                        )));
-                    }
-                    tracing::warn!(
-                        "GRBL refused one jog segment ({}): taken for a line garbled on the way; \
-                         the next segment goes to the newer target",
-                        codes::describe_error(c)
-                    );
-                }
-                Event::Alarm(c) => return Err(DriverError::Controller(codes::describe_alarm(c))),
-                Event::Banner(b) => {
-                    return Err(DriverError::Controller(format!(
-                        "GRBL reset itself mid-run (banner `Grbl {b}`)"
-                    )));
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// Notes motion GRBL accepted and did not make, in two forms (a fault at the next health
-    /// check). A planner that went from [`DROPPED_BLOCKS`] or more queued jogs to none between
-    /// two reports with GRBL short of the last segment it accepted: the queued motion was
-    /// dropped. And GRBL at rest (`Idle`, its planner empty, no line of ours unanswered) in two
-    /// reports in a row at the same position, away from the last segment it accepted: GRBL plans
-    /// each jog from where its plan ended, so at rest it stands at the last accepted target to
-    /// within a step, and a board that does not has lost count of its own steps or ran a line
-    /// changed on the way; either way the next absolute target would be made from a position
-    /// that is not the reported one. Called with each report while streaming, before it
-    /// becomes `last_status`.
-    fn check_dropped_motion(
-        &mut self,
-        state: GrblState,
-        buffer: Option<BufferState>,
-        pos: [f64; 2],
-    ) {
-        let queued = |b: Option<BufferState>| {
-            b.map(|b| PLANNER_BLOCKS.saturating_sub(b.planner_blocks_free))
-        };
-        if self.dry_restart.is_some() || self.dropped_motion.is_some() {
-            return;
-        }
-        let (Some(0), Some(end)) = (queued(buffer), self.last_accepted) else {
-            return;
-        };
-        let short = [(end[0] - pos[0]).abs(), (end[1] - pos[1]).abs()];
-        if short.iter().all(|s| *s <= DROPPED_SHORT_USTEPS) {
-            return;
-        }
-        let at_rest = |state: GrblState, buffer: Option<BufferState>, in_flight: usize| {
-            state == GrblState::Idle && queued(buffer) == Some(0) && in_flight == 0
-        };
-        let before = self.last_status;
-        if at_rest(state, buffer, self.counter.bytes())
-            && before.is_some_and(|b| {
-                at_rest(b.state, b.buffer, b.in_flight_bytes)
-                    && (b.position_usteps[0] - pos[0]).abs() < 1.5
-                    && (b.position_usteps[1] - pos[1]).abs() < 1.5
-            })
-        {
-            self.dropped_motion = Some(DriverError::Dead(format!(
-                "GRBL came to rest off its plan: Idle with nothing queued, {:.0} and {:.0} \
-                 microsteps from the last jog target it accepted (at rest GRBL stands at that \
-                 target: it lost count of its steps or ran a line changed on the way)",
-                short[0], short[1]
-            )));
-            return;
-        }
-        let Some(before) = queued(before.and_then(|s| s.buffer)) else {
-            return;
-        };
-        if before >= DROPPED_BLOCKS {
-            self.dropped_motion = Some(DriverError::Controller(format!(
-                "GRBL dropped its queued motion: its planner went from {before} queued jog \
-                 segments to none between two reports, {:.0} and {:.0} microsteps short of the \
-                 last segment it accepted (only a jog cancel or a reset drops queued motion, and \
-                 a run sends neither)",
-                short[0], short[1]
-            )));
-        }
-    }
-
-    /// Dead line, lag bound and stall.
-    fn check_health(&mut self, now: f64) -> Result<(), DriverError> {
-        if let Some(e) = self.dropped_motion.take() {
-            return Err(e);
-        }
-        let c = &self.config;
-        let silent = now - self.last_report_s;
-        if silent > c.dead_after_s {
-            return Err(DriverError::Dead(format!(
-                "no status report from GRBL for {silent:.2} s (bound {} s, polled at {} Hz)",
-                c.dead_after_s, c.poll_hz
-            )));
-        }
-        if let Some(lag) = self.lag_s.filter(|lag| *lag > c.max_lag_s) {
-            return Err(DriverError::Dead(format!(
-                "GRBL runs {lag:.2} s behind its targets (bound {} s)",
-                c.max_lag_s
-            )));
-        }
-        let stalled = match (self.last_moved, self.last_status) {
-            (Some((since, p)), Some(st)) if st.t_s - since > c.stall_s => Some((since, p, st)),
-            _ => None,
-        };
-        if let Some((since, p, st)) = stalled {
-            // Did the targets of the stall window move away from where GRBL stands?
-            let mut moved = 0.0f64;
-            let mut t = since;
-            while t <= st.t_s {
-                if let Some(q) = self.history.at(t) {
-                    moved = moved.max((q[0] - p[0]).abs()).max((q[1] - p[1]).abs());
-                }
-                t += 0.05;
-            }
-            if moved > 10.0 {
-                let feed = st.feed_per_min.map_or("?".to_string(), |f| format!("{f}"));
-                return Err(DriverError::Dead(format!(
-                    "GRBL stopped following: its position has not changed for {:.2} s (state {}, feed {feed}/min) while its targets moved up to {moved:.0} microsteps away",
-                    st.t_s - since,
-                    st.state.name()
-                )));
-            }
-        }
-        Ok(())
-    }
-
-    /// The wait of a stop or a disable: polls `?` every `wait.poll_s` and reads what arrives
-    /// until `settled(self, a report came in this round)` says GRBL got there, or faults after
-    /// [`GrblConfig::stop_timeout_s`]. An `ALARM:N` ends the wait as a fault; `error:N` does
-    /// too where `wait.refused` names the command it would answer.
-    fn settle(
-        &mut self,
-        wait: &SettleWait,
-        mut settled: impl FnMut(&mut Self, bool) -> Result<bool, DriverError>,
-    ) -> Result<(), DriverError> {
-        let deadline = self.now_s() + self.config.stop_timeout_s;
-        let mut next_query = self.now_s();
-        loop {
-            let now = self.now_s();
-            if now >= deadline {
-                let st = self.last_status.map_or("no report", |s| s.state.name());
-                return Err(DriverError::Dead(format!(
-                    "GRBL did not {} within {} s of {} (last state {st})",
-                    wait.goal, self.config.stop_timeout_s, wait.after
-                )));
-            }
-            if now >= next_query {
-                self.poll_sent_s = Some(now);
-                self.transport.send(&[STATUS_QUERY])?;
-                next_query = now + wait.poll_s;
-            }
-            self.pump(Duration::from_millis(10))?;
-            let mut reported = false;
-            while let Some(e) = self.events.pop_front() {
-                match e {
-                    Event::Alarm(c) => {
-                        return Err(DriverError::Controller(codes::describe_alarm(c)));
-                    }
-                    Event::Error(c) => {
-                        if let Some(cmd) = wait.refused {
-                            return Err(DriverError::Controller(format!(
-                                "GRBL refused `{cmd}`: {}",
-                                codes::describe_error(c)
-                            )));
-                        }
-                    }
-                    Event::Status => reported = true,
-                    _ => {}
-                }
-            }
-            if settled(self, reported)? {
-                return Ok(());
-            }
-            if self.clock.is_simulated() {
-                self.clock.sleep_until(self.clock.now() + wait.nap);
-            }
-        }
-    }
-
-    fn feedback(&self) -> Feedback {
-        let Some(st) = &self.last_status else {
-            return Feedback {
-                positions_usteps: [0; 2],
-                status: [AxisStatus(0); 2],
-            };
-        };
-        let mut flags = 0u8;
-        if st.state != GrblState::Sleep {
-            flags |= AxisStatus::ENABLED;
-        }
-        if st.state.is_moving() {
-            flags |= AxisStatus::MOVING;
-        }
-        if st.state == GrblState::Alarm {
-            flags |= AxisStatus::ESTOP;
-        }
-        if st.state == GrblState::Home {
-            flags |= AxisStatus::HOMING;
-        }
-        let to_i32 = |v: f64| {
-            let r = v.round();
-            if r >= f64::from(i32::MAX) {
-                i32::MAX
-            } else if r <= f64::from(i32::MIN) {
-                i32::MIN
-            } else {
-                r as i32
-            }
-        };
-        Feedback {
-            positions_usteps: st.position_usteps.map(to_i32),
-            status: [AxisStatus(flags); 2],
         }
     }
 }
@@ -1649,7 +489,7 @@ impl<T: Transport> Driver for GrblDriver<T> {
             let fix: Vec<String> = mismatches.iter().map(SettingMismatch::fix_line).collect();
             return Err(DriverError::Refused(format!(
                 "GRBL {} settings do not fit the axes ({names}): {}. Write them with `platformd grbl-setup`, or send these lines:\n{}",
-                self.version.as_deref().unwrap_or("1.1"),
+                self.reader.version.as_deref().unwrap_or("1.1"),
                 what.join("; "),
                 fix.join("\n")
             )));
@@ -1682,27 +522,27 @@ impl<T: Transport> Driver for GrblDriver<T> {
             ));
         }
         let now = self.now_s();
-        if !self.ticking {
+        if !self.stream.ticking {
             // The first tick after connect, stop or estop: time starts now (the daemon may have
             // spent a while between connect and its first tick), so neither the dead-line bound
             // nor the first segment's feed counts that pause.
-            self.reset_stream(now, self.last_sent.map_or([0.0; 2], |l| l.usteps));
-            self.ticking = true;
-            if let Some(l) = self.last_sent.as_mut() {
+            self.reset_stream(now, self.stream.last_sent.map_or([0.0; 2], |l| l.usteps));
+            self.stream.ticking = true;
+            if let Some(l) = self.stream.last_sent.as_mut() {
                 l.t_s = now - self.config.segment_s;
             }
         }
         let target = moves.map(|m| f64::from(m.target_usteps));
-        self.history.push(TimedTarget {
+        self.stream.history.push(TimedTarget {
             t_s: now,
             usteps: target,
         });
         let r = (|| {
             self.poll_if_due(now)?;
-            if now >= self.next_segment_s {
-                self.next_segment_s += self.config.segment_s;
-                if self.next_segment_s <= now {
-                    self.next_segment_s = now + self.config.segment_s;
+            if now >= self.stream.next_segment_s {
+                self.stream.next_segment_s += self.config.segment_s;
+                if self.stream.next_segment_s <= now {
+                    self.stream.next_segment_s = now + self.config.segment_s;
                 }
                 self.emit_segment(now, target)?;
             }
@@ -1722,7 +562,7 @@ impl<T: Transport> Driver for GrblDriver<T> {
             Ok(())
         })();
         r.map_err(|e| self.fail(e))?;
-        if std::mem::take(&mut self.fresh) {
+        if std::mem::take(&mut self.reports.fresh) {
             Ok(TickReply::Feedback(self.feedback()))
         } else {
             Ok(TickReply::Pending)
@@ -1738,7 +578,9 @@ impl<T: Transport> Driver for GrblDriver<T> {
     fn stop(&mut self) -> Result<(), DriverError> {
         // Already at rest with nothing in flight (a parked run): a feed hold would only put an
         // idle GRBL into Hold, from which `$SLP` is refused.
-        if self.counter.lines() == 0 && self.last_status.map(|s| s.state) == Some(GrblState::Idle) {
+        if self.stream.counter.lines() == 0
+            && self.reports.last_status.map(|s| s.state) == Some(GrblState::Idle)
+        {
             return Ok(());
         }
         self.transport.send(&[FEED_HOLD])?;
@@ -1757,15 +599,21 @@ impl<T: Transport> Driver for GrblDriver<T> {
             // A line counted in flight holds the wait until answered, unless GRBL's receive
             // buffer reads empty well after the stop (any line sent before it has arrived by
             // then): its answer was lost on the way, and waiting for it would never end.
-            let unanswered = d.counter.lines() != 0
+            let unanswered = d.stream.counter.lines() != 0
                 && !(d.now_s() - stop_sent_s >= LOST_ANSWER_S
-                    && d.last_status
+                    && d.reports
+                        .last_status
                         .and_then(|s| s.buffer)
                         .is_some_and(|b| b.rx_bytes_free >= RX_BUFFER_BYTES));
             if !reported || unanswered {
                 return Ok(false);
             }
-            match d.last_status.map(|s| s.state).or(d.state_seen) {
+            match d
+                .reports
+                .last_status
+                .map(|s| s.state)
+                .or(d.reports.state_seen)
+            {
                 Some(GrblState::Idle) => return Ok(true),
                 // A segment parsed after the cancel started a new jog: cancel it too.
                 Some(GrblState::Jog) => d.transport.send(&[JOG_CANCEL])?,
@@ -1780,7 +628,10 @@ impl<T: Transport> Driver for GrblDriver<T> {
             Ok(false)
         })?;
         let now = self.now_s();
-        let pos = self.last_status.map_or([0.0; 2], |s| s.position_usteps);
+        let pos = self
+            .reports
+            .last_status
+            .map_or([0.0; 2], |s| s.position_usteps);
         self.reset_stream(now, pos);
         Ok(())
     }
@@ -1800,11 +651,14 @@ impl<T: Transport> Driver for GrblDriver<T> {
                 }
             }
         }
-        self.counter.clear();
-        self.events.clear();
-        self.poll_sent_s = None;
+        self.stream.counter.clear();
+        self.reader.events.clear();
+        self.reports.poll_sent_s = None;
         let now = self.now_s();
-        let pos = self.last_status.map_or([0.0; 2], |s| s.position_usteps);
+        let pos = self
+            .reports
+            .last_status
+            .map_or([0.0; 2], |s| s.position_usteps);
         self.reset_stream(now, pos);
         Ok(())
     }
@@ -1825,17 +679,19 @@ impl<T: Transport> Driver for GrblDriver<T> {
             nap: Duration::from_millis(1),
             refused: Some("$SLP"),
         };
-        self.settle(&wait, |d, reported| match d.last_status.map(|s| s.state) {
-            Some(GrblState::Sleep) => Ok(true),
-            // Still in a completed hold: the resume came in the same pass as the feed hold of
-            // the stop, which GRBL ignores by design (protocol.c: a cycle start "at the same
-            // time as the hold commands" does not resume), or it was lost. Resume again, once
-            // per fresh report; the `$SLP` waits in GRBL's buffer until it leaves the hold.
-            Some(GrblState::Hold { complete: true }) if reported => {
-                d.transport.send(&[CYCLE_START])?;
-                Ok(false)
+        self.settle(&wait, |d, reported| {
+            match d.reports.last_status.map(|s| s.state) {
+                Some(GrblState::Sleep) => Ok(true),
+                // Still in a completed hold: the resume came in the same pass as the feed hold of
+                // the stop, which GRBL ignores by design (protocol.c: a cycle start "at the same
+                // time as the hold commands" does not resume), or it was lost. Resume again, once
+                // per fresh report; the `$SLP` waits in GRBL's buffer until it leaves the hold.
+                Some(GrblState::Hold { complete: true }) if reported => {
+                    d.transport.send(&[CYCLE_START])?;
+                    Ok(false)
+                }
+                _ => Ok(false),
             }
-            _ => Ok(false),
         })
     }
 
@@ -1847,7 +703,7 @@ impl<T: Transport> Driver for GrblDriver<T> {
         DriverStats {
             retransmits: 0,
             frames_sent: self.counters.segments_sent,
-            lag_s: self.lag_s,
+            lag_s: self.lag.lag_s,
         }
     }
 }
@@ -1857,6 +713,7 @@ mod tests {
     use super::*;
     use crate::axis::paper_platform;
     use crate::clock::{Clock, ManualClock};
+    use crate::transport::TransportError;
     use std::sync::{Arc, Mutex};
 
     /// A scripted GRBL: a banner for a reset, the expected `$$`, `ok` to every line (unless
