@@ -21,11 +21,15 @@ use std::time::Duration;
 
 use crate::axis::{Axis, AxisConfig, AxisError, paper_platform};
 use crate::protocol::{
-    Assembled, AxisStatus, Command, ErrorCode, Feedback, Identity, LineAssembler, MAX_LINE,
-    PROTOCOL_VERSION, Reply, WireTravel, decode_command, encode_reply, peek_seq,
+    Assembled, AxisMove, AxisSlot, AxisStatus, Command, ErrorCode, Feedback, Identity,
+    LineAssembler, MAX_LINE, PROTOCOL_VERSION, Reply, WireTravel, decode_command, encode_reply,
+    peek_seq,
 };
 
+mod in_memory;
+
 pub use crate::clock::{Clock, ManualClock, SystemClock};
+pub use in_memory::{InMemoryController, InMemoryHandle};
 
 /// The physical model of one axis of the virtual controller, microsteps.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -567,56 +571,7 @@ impl Model {
                 a.halt();
                 Reply::Ok
             }
-            Command::MoveTo(moves) => {
-                let fb = self.feedback();
-                if let Some(e) = self.ready() {
-                    return e;
-                }
-                for (i, (a, m)) in self.axes.iter().zip(moves).enumerate() {
-                    let n = i as u8 + 1;
-                    let Some((travel, max_rate)) = a.configured else {
-                        return err(ErrorCode::NotConfigured, n);
-                    };
-                    if a.homing.is_some() {
-                        return err(ErrorCode::Busy, n);
-                    }
-                    let t = i64::from(m.target_usteps);
-                    let outside = match travel {
-                        WireTravel::Limited {
-                            min_usteps,
-                            max_usteps,
-                        } => t < i64::from(min_usteps) || t > i64::from(max_usteps),
-                        WireTravel::Continuous => false,
-                    };
-                    if outside {
-                        return err(ErrorCode::OutOfTravel, n);
-                    }
-                    if m.rate_usteps_per_s > max_rate {
-                        return err(ErrorCode::Rate, n);
-                    }
-                    if (a.at_max() && t > a.counter()) || (a.at_min() && t < a.counter()) {
-                        return err(ErrorCode::Limit, n);
-                    }
-                }
-                for (a, m) in self.axes.iter_mut().zip(moves) {
-                    let ceiling = a.phys.step_rate_ceiling_usteps_per_s;
-                    let t = i64::from(m.target_usteps);
-                    // A step generator keeps its phase across frames: the fraction of a step
-                    // in progress carries over unless the direction reverses. Dropping it on
-                    // every new target loses up to a microstep whenever a frame arrives a
-                    // little early, and that loss ratchets into a growing lag.
-                    let old_dir = (a.target - a.counter()).signum();
-                    let new_dir = (t - a.counter()).signum();
-                    if old_dir != new_dir {
-                        a.accum = 0;
-                    }
-                    a.target = t;
-                    a.rate = m.rate_usteps_per_s.min(ceiling);
-                    a.rate_clamped = m.rate_usteps_per_s > ceiling;
-                }
-                self.stats.moves += 1;
-                Reply::Position(fb)
-            }
+            Command::MoveTo(moves) => self.move_to(moves),
             Command::Query => Reply::Position(self.feedback()),
             Command::Stop => {
                 for a in &mut self.axes {
@@ -645,26 +600,81 @@ impl Model {
             Command::Home {
                 axis,
                 rate_usteps_per_s,
-            } => {
-                if let Some(e) = self.ready() {
-                    return e;
-                }
-                let n = axis.number();
-                let a = &mut self.axes[axis.index()];
-                let Some((_, max_rate)) = a.configured else {
-                    return err(ErrorCode::NotConfigured, n);
-                };
-                if a.phys.switch_min_usteps.is_none() {
-                    return err(ErrorCode::Axis, n);
-                }
-                if rate_usteps_per_s == 0 || rate_usteps_per_s > max_rate {
-                    return err(ErrorCode::Rate, n);
-                }
-                a.accum = 0;
-                a.homing = Some(rate_usteps_per_s.min(a.phys.step_rate_ceiling_usteps_per_s));
-                Reply::Ok
+            } => self.home(axis, rate_usteps_per_s),
+        }
+    }
+
+    /// `MV`: every axis checked before either moves.
+    fn move_to(&mut self, moves: [AxisMove; 2]) -> Reply {
+        let fb = self.feedback();
+        if let Some(e) = self.ready() {
+            return e;
+        }
+        for (i, (a, m)) in self.axes.iter().zip(moves).enumerate() {
+            let n = i as u8 + 1;
+            let Some((travel, max_rate)) = a.configured else {
+                return err(ErrorCode::NotConfigured, n);
+            };
+            if a.homing.is_some() {
+                return err(ErrorCode::Busy, n);
+            }
+            let t = i64::from(m.target_usteps);
+            let outside = match travel {
+                WireTravel::Limited {
+                    min_usteps,
+                    max_usteps,
+                } => t < i64::from(min_usteps) || t > i64::from(max_usteps),
+                WireTravel::Continuous => false,
+            };
+            if outside {
+                return err(ErrorCode::OutOfTravel, n);
+            }
+            if m.rate_usteps_per_s > max_rate {
+                return err(ErrorCode::Rate, n);
+            }
+            if (a.at_max() && t > a.counter()) || (a.at_min() && t < a.counter()) {
+                return err(ErrorCode::Limit, n);
             }
         }
+        for (a, m) in self.axes.iter_mut().zip(moves) {
+            let ceiling = a.phys.step_rate_ceiling_usteps_per_s;
+            let t = i64::from(m.target_usteps);
+            // A step generator keeps its phase across frames: the fraction of a step
+            // in progress carries over unless the direction reverses. Dropping it on
+            // every new target loses up to a microstep whenever a frame arrives a
+            // little early, and that loss ratchets into a growing lag.
+            let old_dir = (a.target - a.counter()).signum();
+            let new_dir = (t - a.counter()).signum();
+            if old_dir != new_dir {
+                a.accum = 0;
+            }
+            a.target = t;
+            a.rate = m.rate_usteps_per_s.min(ceiling);
+            a.rate_clamped = m.rate_usteps_per_s > ceiling;
+        }
+        self.stats.moves += 1;
+        Reply::Position(fb)
+    }
+
+    /// `HM`: drive `axis` toward its lower switch at `rate_usteps_per_s`.
+    fn home(&mut self, axis: AxisSlot, rate_usteps_per_s: u32) -> Reply {
+        if let Some(e) = self.ready() {
+            return e;
+        }
+        let n = axis.number();
+        let a = &mut self.axes[axis.index()];
+        let Some((_, max_rate)) = a.configured else {
+            return err(ErrorCode::NotConfigured, n);
+        };
+        if a.phys.switch_min_usteps.is_none() {
+            return err(ErrorCode::Axis, n);
+        }
+        if rate_usteps_per_s == 0 || rate_usteps_per_s > max_rate {
+            return err(ErrorCode::Rate, n);
+        }
+        a.accum = 0;
+        a.homing = Some(rate_usteps_per_s.min(a.phys.step_rate_ceiling_usteps_per_s));
+        Reply::Ok
     }
 }
 
@@ -716,28 +726,13 @@ fn serve<P: serialport::SerialPort>(
                     (line_start, line_bytes) = (None, 0);
                     continue;
                 }
-                Assembled::Line(line) => {
-                    if lock(&shared.faults).stalled {
-                        model.stats.ignored_while_stalled += 1;
+                Assembled::Line(line) => match answer_line(line, &config, model, shared) {
+                    Some(reply) => reply,
+                    None => {
                         (line_start, line_bytes) = (None, 0);
                         continue;
                     }
-                    if lock(&shared.faults).dead_switches {
-                        for a in &mut model.axes {
-                            a.dead_min = true;
-                        }
-                    }
-                    match decode_command(line) {
-                        Ok((seq, cmd)) => {
-                            model.update(config.clock.now());
-                            (Some(seq), model.execute(cmd))
-                        }
-                        Err(e) => {
-                            model.stats.bad_lines += 1;
-                            (peek_seq(line), err(e.wire_code(), 0))
-                        }
-                    }
-                }
+                },
             };
             *lock(&shared.snapshot) = model.snapshot();
             let Ok(len) = encode_reply(reply.0, &reply.1, &mut out) else {
@@ -745,52 +740,107 @@ fn serve<P: serialport::SerialPort>(
             };
             let started = line_start.take().unwrap_or(read_at);
             let command_bytes = std::mem::take(&mut line_bytes);
-            if let Some(t) = config.line {
-                let due = started
-                    + crate::bandwidth::wire_time(t.baud, command_bytes)
-                    + t.answer_latency
-                    + crate::bandwidth::wire_time(t.baud, len);
-                config.clock.sleep_until(due);
-            }
-            let (drop, corrupt, delay) = {
-                let mut f = lock(&shared.faults);
-                let take = |n: &mut u32| {
-                    let t = *n > 0;
-                    if t {
-                        *n -= 1;
-                    }
-                    t
-                };
-                (
-                    take(&mut f.drop),
-                    take(&mut f.corrupt),
-                    take(&mut f.delay).then_some(f.delay_by),
-                )
-            };
-            if drop {
-                model.stats.dropped += 1;
-                continue;
-            }
-            if corrupt {
-                // A printable byte with bit 0 flipped stays printable and never becomes a line
-                // end or a start byte, so the line arrives whole and fails its CRC.
-                out[len / 2] ^= 0x01;
-                model.stats.corrupted += 1;
-            }
-            if let Some(d) = delay {
-                model.stats.delayed += 1;
-                std::thread::sleep(d);
-            }
-            if port.write_all(&out[..len]).is_err() {
-                *lock(&shared.snapshot) = model.snapshot();
+            if !send_reply(
+                &mut port,
+                &config,
+                model,
+                shared,
+                &mut out[..len],
+                started,
+                command_bytes,
+            ) {
                 return Ok(model.stats);
             }
-            model.stats.replies += 1;
-            *lock(&shared.snapshot) = model.snapshot();
         }
     }
     *lock(&shared.snapshot) = model.snapshot();
     Ok(model.stats)
+}
+
+/// One complete line from the host, executed: its sequence number and reply, or None when the
+/// controller is stalled ([`Fault::Stall`]: the line is ignored).
+fn answer_line(
+    line: &[u8],
+    config: &VirtualConfig,
+    model: &mut Model,
+    shared: &Shared,
+) -> Option<(Option<u8>, Reply)> {
+    if lock(&shared.faults).stalled {
+        model.stats.ignored_while_stalled += 1;
+        return None;
+    }
+    if lock(&shared.faults).dead_switches {
+        for a in &mut model.axes {
+            a.dead_min = true;
+        }
+    }
+    Some(match decode_command(line) {
+        Ok((seq, cmd)) => {
+            model.update(config.clock.now());
+            (Some(seq), model.execute(cmd))
+        }
+        Err(e) => {
+            model.stats.bad_lines += 1;
+            (peek_seq(line), err(e.wire_code(), 0))
+        }
+    })
+}
+
+/// Sends the encoded reply `out` to the command line that started at `started` and had
+/// `command_bytes` bytes: paced by the line timing, with the injected faults applied. False
+/// when the host is gone (the write failed).
+fn send_reply<P: serialport::SerialPort>(
+    port: &mut P,
+    config: &VirtualConfig,
+    model: &mut Model,
+    shared: &Shared,
+    out: &mut [u8],
+    started: Duration,
+    command_bytes: usize,
+) -> bool {
+    if let Some(t) = config.line {
+        let due = started
+            + crate::bandwidth::wire_time(t.baud, command_bytes)
+            + t.answer_latency
+            + crate::bandwidth::wire_time(t.baud, out.len());
+        config.clock.sleep_until(due);
+    }
+    let (drop, corrupt, delay) = {
+        let mut f = lock(&shared.faults);
+        let take = |n: &mut u32| {
+            let t = *n > 0;
+            if t {
+                *n -= 1;
+            }
+            t
+        };
+        (
+            take(&mut f.drop),
+            take(&mut f.corrupt),
+            take(&mut f.delay).then_some(f.delay_by),
+        )
+    };
+    if drop {
+        model.stats.dropped += 1;
+        return true;
+    }
+    if corrupt {
+        // A printable byte with bit 0 flipped stays printable and never becomes a line
+        // end or a start byte, so the line arrives whole and fails its CRC.
+        out[out.len() / 2] ^= 0x01;
+        model.stats.corrupted += 1;
+    }
+    if let Some(d) = delay {
+        model.stats.delayed += 1;
+        std::thread::sleep(d);
+    }
+    if port.write_all(out).is_err() {
+        *lock(&shared.snapshot) = model.snapshot();
+        return false;
+    }
+    model.stats.replies += 1;
+    *lock(&shared.snapshot) = model.snapshot();
+    true
 }
 
 /// The library side of `platformd sim-controller [--axes level,lift]`: builds a virtual
@@ -832,193 +882,4 @@ pub fn serve_sim_controller(
     let stats = ctl.stop();
     drop(pty);
     stats
-}
-
-/// A virtual controller behind an in-memory line: the host's [`crate::transport::Transport`]
-/// and the controller in one value. Each line the host sends is executed and answered in the
-/// caller's thread at once, on the controller's clock; nothing waits, no thread or
-/// pseudo-terminal exists, so a run on a [`ManualClock`] is exact and repeatable (the runner's
-/// unit tests use it). The line has no timing, as an unpaced pseudo-terminal; an empty read on
-/// the real clock waits out its timeout, on a simulated clock it returns at once (the host then
-/// moves the clock to its reply deadline, see [`Clock::peer_wait`]).
-///
-/// Faults are injected through [`InMemoryHandle::inject`] as on [`VirtualController`], except
-/// [`Fault::DelayReplies`]: a line without timing cannot hold a reply for a while (use a
-/// [`VirtualController`] with [`LineTiming`] for that).
-pub struct InMemoryController {
-    model: Model,
-    clock: Arc<dyn Clock>,
-    asm: LineAssembler,
-    /// Reply bytes the host has not read yet.
-    out: std::collections::VecDeque<u8>,
-    shared: Arc<Shared>,
-}
-
-/// Injects faults into, and reads the state of, an [`InMemoryController`] that the host owns.
-#[derive(Clone)]
-pub struct InMemoryHandle {
-    shared: Arc<Shared>,
-}
-
-impl std::fmt::Debug for InMemoryController {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("InMemoryController")
-            .field("name", &self.model.id)
-            .finish_non_exhaustive()
-    }
-}
-
-impl std::fmt::Debug for InMemoryHandle {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("InMemoryHandle").finish_non_exhaustive()
-    }
-}
-
-impl InMemoryController {
-    /// A controller with `config` (its clock included) and the handle that injects its faults.
-    pub fn new(config: VirtualConfig) -> Result<(Self, InMemoryHandle), VirtualError> {
-        let id = Identity::new(PROTOCOL_VERSION, 2, &config.name)
-            .ok_or_else(|| VirtualError::BadName(config.name.clone()))?;
-        let model = Model::new(&config, id);
-        let shared = Arc::new(Shared {
-            faults: Mutex::new(FaultState::default()),
-            snapshot: Mutex::new(model.snapshot()),
-            stop: AtomicBool::new(false),
-        });
-        let handle = InMemoryHandle {
-            shared: Arc::clone(&shared),
-        };
-        Ok((
-            Self {
-                model,
-                clock: config.clock,
-                asm: LineAssembler::new(),
-                out: std::collections::VecDeque::new(),
-                shared,
-            },
-            handle,
-        ))
-    }
-
-    /// Handles one complete line as the serving thread of [`VirtualController`] does.
-    fn handle_line(&mut self, line: &[u8]) {
-        let mut f = lock(&self.shared.faults);
-        if f.stalled {
-            self.model.stats.ignored_while_stalled += 1;
-            return;
-        }
-        if f.dead_switches {
-            for a in &mut self.model.axes {
-                a.dead_min = true;
-            }
-        }
-        let (seq, reply) = match decode_command(line) {
-            Ok((seq, cmd)) => {
-                self.model.update(self.clock.now());
-                (Some(seq), self.model.execute(cmd))
-            }
-            Err(e) => {
-                self.model.stats.bad_lines += 1;
-                (peek_seq(line), err(e.wire_code(), 0))
-            }
-        };
-        let mut out = [0u8; MAX_LINE];
-        let Ok(len) = encode_reply(seq, &reply, &mut out) else {
-            return;
-        };
-        if f.drop > 0 {
-            f.drop -= 1;
-            self.model.stats.dropped += 1;
-            return;
-        }
-        if f.corrupt > 0 {
-            f.corrupt -= 1;
-            // As the serving thread does: a printable byte with bit 0 flipped stays printable.
-            out[len / 2] ^= 0x01;
-            self.model.stats.corrupted += 1;
-        }
-        self.out.extend(&out[..len]);
-        self.model.stats.replies += 1;
-    }
-
-    fn publish(&self) {
-        *lock(&self.shared.snapshot) = self.model.snapshot();
-    }
-
-    fn hung_up(&self) -> bool {
-        lock(&self.shared.faults).hang_up
-    }
-}
-
-impl crate::transport::Transport for InMemoryController {
-    fn send(&mut self, bytes: &[u8]) -> Result<(), crate::transport::TransportError> {
-        if self.hung_up() {
-            return Err(crate::transport::TransportError::Disconnected {
-                detail: "in-memory line hung up".into(),
-            });
-        }
-        for &b in bytes {
-            match self.asm.push(b) {
-                Assembled::Pending => {}
-                Assembled::Dropped(_) => self.model.stats.bad_lines += 1,
-                Assembled::Line(line) => {
-                    let mut copy = [0u8; MAX_LINE];
-                    let n = line.len().min(MAX_LINE);
-                    copy[..n].copy_from_slice(&line[..n]);
-                    self.handle_line(&copy[..n]);
-                }
-            }
-        }
-        self.publish();
-        Ok(())
-    }
-
-    fn recv(
-        &mut self,
-        buf: &mut [u8],
-        timeout: Duration,
-    ) -> Result<usize, crate::transport::TransportError> {
-        if self.hung_up() {
-            return Err(crate::transport::TransportError::Disconnected {
-                detail: "in-memory line hung up".into(),
-            });
-        }
-        if self.out.is_empty() {
-            // The model moves on while the host waits, as the serving thread's polls do.
-            self.model.update(self.clock.now());
-            self.publish();
-            if !self.clock.is_simulated() {
-                std::thread::sleep(timeout);
-            }
-            return Err(crate::transport::TransportError::TimedOut);
-        }
-        let n = buf.len().min(self.out.len());
-        for (slot, b) in buf.iter_mut().zip(self.out.drain(..n)) {
-            *slot = b;
-        }
-        Ok(n)
-    }
-}
-
-impl InMemoryHandle {
-    /// Injects a fault; false (nothing injected) for [`Fault::DelayReplies`], which a line
-    /// without timing cannot express.
-    pub fn inject(&self, fault: Fault) -> bool {
-        let mut f = lock(&self.shared.faults);
-        match fault {
-            Fault::DropReplies(n) => f.drop += n,
-            Fault::CorruptReplies(n) => f.corrupt += n,
-            Fault::DelayReplies { .. } => return false,
-            Fault::Stall => f.stalled = true,
-            Fault::Resume => f.stalled = false,
-            Fault::HangUp => f.hang_up = true,
-            Fault::DeadSwitches => f.dead_switches = true,
-        }
-        true
-    }
-
-    /// The state after the last line the controller handled (or the last empty read).
-    pub fn snapshot(&self) -> Snapshot {
-        *lock(&self.shared.snapshot)
-    }
 }
