@@ -339,28 +339,8 @@ impl Planner {
             lim.max_usteps_per_tick,
         );
         let mut flags = LimitFlags::default();
-        let mut p = if target_usteps.is_finite() {
-            target_usteps
-        } else {
-            n as f64
-        };
-        let mut v = if target_usteps_per_tick.is_finite() {
-            target_usteps_per_tick
-        } else {
-            0.0
-        };
-        if let Some(max) = lim.travel_max_usteps.filter(|&m| p > m as f64) {
-            p = max as f64;
-            v = 0.0;
-            flags.target_outside_travel = true;
-        }
-        if let Some(min) = lim.travel_min_usteps.filter(|&m| p < m as f64) {
-            p = min as f64;
-            v = 0.0;
-            flags.target_outside_travel = true;
-        }
-        // Keep the extrapolation within what the axis can do at all.
-        v = v.clamp(-(dmax as f64), dmax as f64);
+        let (p, v) =
+            target_within_travel(&lim, n, target_usteps, target_usteps_per_tick, &mut flags);
 
         // Desired move: close the gap, relative to a target moving at v, as fast as a stop within
         // half a microstep of it allows (module docs, "Rule").
@@ -373,63 +353,7 @@ impl Planner {
         };
         let desired = desired.clamp(-(dmax as f64) - a as f64, dmax as f64 + a as f64) as i64;
 
-        // Exact integer bounds.
-        let mut hi = (d + a).min(dmax);
-        let mut lo = (d - a).max(-dmax);
-        let hi_reason = if d + a <= dmax { 0 } else { 1 }; // 0 accel, 1 speed
-        let lo_reason = if d - a >= -dmax { 0 } else { 1 };
-        let mut hi_travel = false;
-        let mut lo_travel = false;
-        if let Some(max) = lim.travel_max_usteps {
-            let gap = max - n;
-            let t = if gap >= 0 {
-                largest_stoppable(gap, a, dmax)
-            } else {
-                0
-            };
-            if t < hi {
-                hi = t;
-                hi_travel = true;
-            }
-        }
-        if let Some(min) = lim.travel_min_usteps {
-            let gap = n - min;
-            let t = if gap >= 0 {
-                -largest_stoppable(gap, a, dmax)
-            } else {
-                0
-            };
-            if t > lo {
-                lo = t;
-                lo_travel = true;
-            }
-        }
-        let step = if lo > hi {
-            // Only reachable from a start outside the braking invariant (reset() outside travel
-            // or moving): acceleration wins, travel is recovered as fast as possible.
-            flags.travel = true;
-            if desired >= d { d + a } else { d - a }.clamp(-dmax, dmax)
-        } else if desired > hi {
-            if hi_travel {
-                flags.travel = true;
-            } else if hi_reason == 0 {
-                flags.accel = true;
-            } else {
-                flags.speed = true;
-            }
-            hi
-        } else if desired < lo {
-            if lo_travel {
-                flags.travel = true;
-            } else if lo_reason == 0 {
-                flags.accel = true;
-            } else {
-                flags.speed = true;
-            }
-            lo
-        } else {
-            desired
-        };
+        let step = bounded_step(&lim, n, d, desired, &mut flags);
         self.position = n + step;
         self.velocity = step;
         let nearest = (p + 0.5).floor();
@@ -440,6 +364,106 @@ impl Planner {
             on_target: self.position as f64 == nearest,
             limits: flags,
         }
+    }
+}
+
+/// The target as the rule uses it (`step_usteps`): position `p`, microsteps, and speed `v`,
+/// microsteps/tick; a non-finite target is the present position `n` at rest, one outside the
+/// travel is its end at rest (flagged), and the speed is within what the axis can do at all.
+fn target_within_travel(
+    lim: &TickLimits,
+    n: i64,
+    target_usteps: f64,
+    target_usteps_per_tick: f64,
+    flags: &mut LimitFlags,
+) -> (f64, f64) {
+    let dmax = lim.max_usteps_per_tick;
+    let mut p = if target_usteps.is_finite() {
+        target_usteps
+    } else {
+        n as f64
+    };
+    let mut v = if target_usteps_per_tick.is_finite() {
+        target_usteps_per_tick
+    } else {
+        0.0
+    };
+    if let Some(max) = lim.travel_max_usteps.filter(|&m| p > m as f64) {
+        p = max as f64;
+        v = 0.0;
+        flags.target_outside_travel = true;
+    }
+    if let Some(min) = lim.travel_min_usteps.filter(|&m| p < m as f64) {
+        p = min as f64;
+        v = 0.0;
+        flags.target_outside_travel = true;
+    }
+    // Keep the extrapolation within what the axis can do at all.
+    v = v.clamp(-(dmax as f64), dmax as f64);
+    (p, v)
+}
+
+/// The step of this tick, microsteps: `desired` within the exact integer bounds of
+/// acceleration, speed and travel from position `n` at speed `d` (microsteps/tick), the bound
+/// that held it flagged.
+fn bounded_step(lim: &TickLimits, n: i64, d: i64, desired: i64, flags: &mut LimitFlags) -> i64 {
+    let (a, dmax) = (lim.max_usteps_per_tick2, lim.max_usteps_per_tick);
+    // Exact integer bounds.
+    let mut hi = (d + a).min(dmax);
+    let mut lo = (d - a).max(-dmax);
+    let hi_reason = if d + a <= dmax { 0 } else { 1 }; // 0 accel, 1 speed
+    let lo_reason = if d - a >= -dmax { 0 } else { 1 };
+    let mut hi_travel = false;
+    let mut lo_travel = false;
+    if let Some(max) = lim.travel_max_usteps {
+        let gap = max - n;
+        let t = if gap >= 0 {
+            largest_stoppable(gap, a, dmax)
+        } else {
+            0
+        };
+        if t < hi {
+            hi = t;
+            hi_travel = true;
+        }
+    }
+    if let Some(min) = lim.travel_min_usteps {
+        let gap = n - min;
+        let t = if gap >= 0 {
+            -largest_stoppable(gap, a, dmax)
+        } else {
+            0
+        };
+        if t > lo {
+            lo = t;
+            lo_travel = true;
+        }
+    }
+    if lo > hi {
+        // Only reachable from a start outside the braking invariant (reset() outside travel
+        // or moving): acceleration wins, travel is recovered as fast as possible.
+        flags.travel = true;
+        if desired >= d { d + a } else { d - a }.clamp(-dmax, dmax)
+    } else if desired > hi {
+        if hi_travel {
+            flags.travel = true;
+        } else if hi_reason == 0 {
+            flags.accel = true;
+        } else {
+            flags.speed = true;
+        }
+        hi
+    } else if desired < lo {
+        if lo_travel {
+            flags.travel = true;
+        } else if lo_reason == 0 {
+            flags.accel = true;
+        } else {
+            flags.speed = true;
+        }
+        lo
+    } else {
+        desired
     }
 }
 
