@@ -258,8 +258,9 @@ impl AxisConfig {
         self.transmission.kind()
     }
 
-    /// Checks the definition and derives the microstep scale.
-    pub fn validate(&self) -> Result<Axis, AxisError> {
+    /// Checks the SI values (positive speeds, acceleration, steps and transmission; a travel
+    /// `min < max` holding neutral; a continuous axis rotary): the travel `(min, max)`, m or rad.
+    fn check_si(&self) -> Result<(f64, f64), AxisError> {
         let positive = |field: &'static str, value: f64| {
             if value.is_finite() && value > 0.0 {
                 Ok(())
@@ -302,6 +303,12 @@ impl AxisConfig {
                 max,
             });
         }
+        Ok((min, max))
+    }
+
+    /// Checks the definition and derives the microstep scale.
+    pub fn validate(&self) -> Result<Axis, AxisError> {
+        let (min, max) = self.check_si()?;
         let usteps_per_rev =
             f64::from(self.full_steps_per_rev) * f64::from(self.microstep_division.get());
         let usteps_per_unit = usteps_per_rev / self.transmission.output_per_motor_rev_m_or_rad();
