@@ -19,8 +19,9 @@
 
 use crate::eval::SERIES;
 use crate::plan::Components;
-use rustfft::FftPlanner;
 use rustfft::num_complex::Complex64;
+use rustfft::{Fft, FftPlanner};
+use std::sync::Arc;
 
 /// Positions of the wave (m) and of surge, sway, heave (m), roll, pitch, yaw (rad) at
 /// t_n = t0_s + n / rate_hz.
@@ -179,6 +180,71 @@ pub fn synthesize_fft(
     synthesize(components, t0_s, rate_hz, samples)
 }
 
+/// The parts of a chirp-z synthesis shared by every transform: the FFT size `p` and block
+/// length `l` (samples), the transforms, the kernel's FFT `bhat` and the pre- and
+/// post-multiplications.
+struct ChirpZ {
+    p: usize,
+    l: usize,
+    fwd: Arc<dyn Fft<f64>>,
+    inv: Arc<dyn Fft<f64>>,
+    bhat: Vec<Complex64>,
+    pre: Vec<Complex64>,
+    post: Vec<Complex64>,
+}
+
+impl ChirpZ {
+    /// For `n` bins on the grid w_k = w0 + k dw (rad/s) sampled at `rate_hz`.
+    fn new(n: usize, w0: f64, dw: f64, rate_hz: f64) -> Self {
+        let theta = dw / rate_hz;
+        let l_max = ((2.0e5 / theta).sqrt() as usize).max(n + 1);
+        let mut p = 1usize << 16;
+        while p > 2 * n.next_power_of_two() && p - n + 1 > l_max {
+            p /= 2;
+        }
+        let p = p.max((2 * n).next_power_of_two());
+        let l = p - n + 1;
+
+        let chirp = |j: usize, sign: f64| {
+            let jf = j as f64;
+            let (s, c) = (sign * 0.5 * theta * jf * jf).sin_cos();
+            Complex64::new(c, s)
+        };
+        let mut planner = FftPlanner::<f64>::new();
+        let fwd = planner.plan_fft_forward(p);
+        let inv = planner.plan_fft_inverse(p);
+        let mut bhat = vec![Complex64::new(0.0, 0.0); p];
+        for j in 0..l {
+            bhat[j] = chirp(j, -1.0);
+        }
+        for j in 1..n {
+            bhat[p - j] = chirp(j, -1.0);
+        }
+        let mut scratch = vec![
+            Complex64::new(0.0, 0.0);
+            fwd.get_inplace_scratch_len()
+                .max(inv.get_inplace_scratch_len())
+        ];
+        fwd.process_with_scratch(&mut bhat, &mut scratch);
+        let pre: Vec<Complex64> = (0..n).map(|k| chirp(k, 1.0)).collect();
+        let post: Vec<Complex64> = (0..l)
+            .map(|m| {
+                let (s, c) = (w0 * m as f64 / rate_hz).sin_cos();
+                Complex64::new(c, s) * chirp(m, 1.0) / p as f64
+            })
+            .collect();
+        Self {
+            p,
+            l,
+            fwd,
+            inv,
+            bhat,
+            pre,
+            post,
+        }
+    }
+}
+
 /// Chirp-z synthesis into `out`, whose vectors all have the block's length, on the uniform
 /// grid w_k = w0 + k dw.
 fn fft_into(
@@ -190,43 +256,15 @@ fn fft_into(
     out: &mut [Vec<f64>; SERIES],
 ) {
     let n = components.len();
-    let theta = dw / rate_hz;
-    let l_max = ((2.0e5 / theta).sqrt() as usize).max(n + 1);
-    let mut p = 1usize << 16;
-    while p > 2 * n.next_power_of_two() && p - n + 1 > l_max {
-        p /= 2;
-    }
-    let p = p.max((2 * n).next_power_of_two());
-    let l = p - n + 1;
-
-    let chirp = |j: usize, sign: f64| {
-        let jf = j as f64;
-        let (s, c) = (sign * 0.5 * theta * jf * jf).sin_cos();
-        Complex64::new(c, s)
-    };
-    let mut planner = FftPlanner::<f64>::new();
-    let fwd = planner.plan_fft_forward(p);
-    let inv = planner.plan_fft_inverse(p);
-    let mut bhat = vec![Complex64::new(0.0, 0.0); p];
-    for j in 0..l {
-        bhat[j] = chirp(j, -1.0);
-    }
-    for j in 1..n {
-        bhat[p - j] = chirp(j, -1.0);
-    }
-    let mut scratch = vec![
-        Complex64::new(0.0, 0.0);
-        fwd.get_inplace_scratch_len()
-            .max(inv.get_inplace_scratch_len())
-    ];
-    fwd.process_with_scratch(&mut bhat, &mut scratch);
-    let pre: Vec<Complex64> = (0..n).map(|k| chirp(k, 1.0)).collect();
-    let post: Vec<Complex64> = (0..l)
-        .map(|m| {
-            let (s, c) = (w0 * m as f64 / rate_hz).sin_cos();
-            Complex64::new(c, s) * chirp(m, 1.0) / p as f64
-        })
-        .collect();
+    let ChirpZ {
+        p,
+        l,
+        fwd,
+        inv,
+        bhat,
+        pre,
+        post,
+    } = ChirpZ::new(n, w0, dw, rate_hz);
 
     let series = components.series();
     let coefficients: Vec<Vec<Complex64>> = series
