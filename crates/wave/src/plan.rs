@@ -271,32 +271,11 @@ impl Components {
             })
             .collect();
 
-        let mut s_b = Vec::with_capacity(n);
-        let mut s_enc = Vec::with_capacity(n);
-        let mut omega_run = Vec::with_capacity(n);
-        for &w in &omega {
-            let sb = config.spectrum.density(w);
-            s_b.push(sb);
-            match config.encounter {
-                Encounter::Paper => {
-                    let denominator = 1.0 + 2.0 * w * v_cos / G_MPS2;
-                    if denominator <= PAPER_ENCOUNTER_MIN_DENOMINATOR {
-                        return Err(ModelError::EncounterSingular {
-                            omega_rad_s: w,
-                            denominator,
-                            singular_rad_s: G_MPS2 / (2.0 * v_cos.abs()),
-                            min_denominator: PAPER_ENCOUNTER_MIN_DENOMINATOR,
-                        });
-                    }
-                    s_enc.push(sb / denominator);
-                    omega_run.push(w);
-                }
-                Encounter::Exact => {
-                    s_enc.push(sb);
-                    omega_run.push((w + w * w * v_cos / G_MPS2).abs());
-                }
-            }
-        }
+        let Spectra {
+            s_b,
+            s_enc,
+            omega_run,
+        } = encounter_spectra(config, &omega, v_cos)?;
 
         let wave_phase = draw_phases(config.seed, STREAM_WAVE, n);
         let wave = Series {
@@ -306,55 +285,14 @@ impl Components {
 
         let mut dofs = Vec::with_capacity(DOF_COUNT);
         for dof in Dof::ALL {
-            let model = config.dofs[dof.index()];
-            let r = model.response;
-            if r.damping == 0.0 {
-                let w0 = r.omega0_rad_s();
-                if let Some(&w) = omega_run.iter().find(|&&w| (w - w0).abs() <= dw / 2.0) {
-                    return Err(ModelError::UndampedResonance {
-                        dof: dof.name(),
-                        omega_rad_s: w,
-                    });
-                }
-            }
-            let base = match config.phases {
-                PhaseMode::Shared => wave_phase.clone(),
-                PhaseMode::Independent => {
-                    draw_phases(config.seed, STREAM_DOF_BASE + dof.index() as u64, n)
-                }
-            };
-            let mut c = DofComponents {
+            dofs.push(dof_components(
+                config,
                 dof,
-                model,
-                h_abs: Vec::with_capacity(n),
-                h_phase_rad: Vec::with_capacity(n),
-                s_x: Vec::with_capacity(n),
-                s_c: Vec::with_capacity(n),
-                series: Series {
-                    amplitude: Vec::with_capacity(n),
-                    phase_rad: Vec::with_capacity(n),
-                },
-            };
-            for k in 0..n {
-                let h = r.at(omega_run[k]);
-                let w = omega[k];
-                let s_x = match model.excitation {
-                    Excitation::Elevation => s_enc[k],
-                    Excitation::Slope => (w * w / G_MPS2).powi(2) * s_enc[k],
-                };
-                let s_c = if model.enabled {
-                    h.abs * h.abs * s_x
-                } else {
-                    0.0
-                };
-                c.h_abs.push(h.abs);
-                c.h_phase_rad.push(h.phase_rad);
-                c.s_x.push(s_x);
-                c.s_c.push(s_c);
-                c.series.amplitude.push((2.0 * s_c * dw).sqrt());
-                c.series.phase_rad.push(h.phase_rad + base[k]);
-            }
-            dofs.push(c);
+                &omega,
+                &omega_run,
+                &s_enc,
+                &wave_phase,
+            )?);
         }
         let dofs: [DofComponents; DOF_COUNT] = dofs.try_into().unwrap_or_else(|_| unreachable!());
         Ok(Components {
@@ -425,6 +363,117 @@ impl Components {
     pub fn variance(&self, i: usize) -> f64 {
         self.series()[i].amplitude.iter().map(|c| c * c / 2.0).sum()
     }
+}
+
+/// The spectra at the bins and their run frequencies ([`encounter_spectra`]).
+struct Spectra {
+    /// S_b(w_k), eq. 12 (or the chosen spectrum), m^2 s.
+    s_b: Vec<f64>,
+    /// The spectrum the wave amplitudes come from, m^2 s: eq. 13 in `paper` mode, S_b in `exact`.
+    s_enc: Vec<f64>,
+    /// The frequency each cosine runs at, rad/s: w_k (`paper`) or w_e,k (`exact`).
+    omega_run: Vec<f64>,
+}
+
+/// The sea spectrum at the bins `omega` (rad/s), the spectrum of encounter and the run
+/// frequencies for a ship at `v_cos` (m/s, speed times cos(heading)).
+fn encounter_spectra(
+    config: &ModelConfig,
+    omega: &[f64],
+    v_cos: f64,
+) -> Result<Spectra, ModelError> {
+    let mut s_b = Vec::with_capacity(omega.len());
+    let mut s_enc = Vec::with_capacity(omega.len());
+    let mut omega_run = Vec::with_capacity(omega.len());
+    for &w in omega {
+        let sb = config.spectrum.density(w);
+        s_b.push(sb);
+        match config.encounter {
+            Encounter::Paper => {
+                let denominator = 1.0 + 2.0 * w * v_cos / G_MPS2;
+                if denominator <= PAPER_ENCOUNTER_MIN_DENOMINATOR {
+                    return Err(ModelError::EncounterSingular {
+                        omega_rad_s: w,
+                        denominator,
+                        singular_rad_s: G_MPS2 / (2.0 * v_cos.abs()),
+                        min_denominator: PAPER_ENCOUNTER_MIN_DENOMINATOR,
+                    });
+                }
+                s_enc.push(sb / denominator);
+                omega_run.push(w);
+            }
+            Encounter::Exact => {
+                s_enc.push(sb);
+                omega_run.push((w + w * w * v_cos / G_MPS2).abs());
+            }
+        }
+    }
+    Ok(Spectra {
+        s_b,
+        s_enc,
+        omega_run,
+    })
+}
+
+/// One DOF's transfer function, spectra and series at the bins `omega` and run frequencies
+/// `omega_run` (rad/s), from the spectrum of encounter `s_enc` and the wave's phases.
+fn dof_components(
+    config: &ModelConfig,
+    dof: Dof,
+    omega: &[f64],
+    omega_run: &[f64],
+    s_enc: &[f64],
+    wave_phase: &[f64],
+) -> Result<DofComponents, ModelError> {
+    let n = omega.len();
+    let dw = config.band.d_omega_rad_s;
+    let model = config.dofs[dof.index()];
+    let r = model.response;
+    if r.damping == 0.0 {
+        let w0 = r.omega0_rad_s();
+        if let Some(&w) = omega_run.iter().find(|&&w| (w - w0).abs() <= dw / 2.0) {
+            return Err(ModelError::UndampedResonance {
+                dof: dof.name(),
+                omega_rad_s: w,
+            });
+        }
+    }
+    let base = match config.phases {
+        PhaseMode::Shared => wave_phase.to_vec(),
+        PhaseMode::Independent => draw_phases(config.seed, STREAM_DOF_BASE + dof.index() as u64, n),
+    };
+    let mut c = DofComponents {
+        dof,
+        model,
+        h_abs: Vec::with_capacity(n),
+        h_phase_rad: Vec::with_capacity(n),
+        s_x: Vec::with_capacity(n),
+        s_c: Vec::with_capacity(n),
+        series: Series {
+            amplitude: Vec::with_capacity(n),
+            phase_rad: Vec::with_capacity(n),
+        },
+    };
+    for k in 0..n {
+        let h = r.at(omega_run[k]);
+        let w = omega[k];
+        let s_x = match model.excitation {
+            Excitation::Elevation => s_enc[k],
+            Excitation::Slope => (w * w / G_MPS2).powi(2) * s_enc[k],
+        };
+        let s_c = if model.enabled {
+            h.abs * h.abs * s_x
+        } else {
+            0.0
+        };
+        c.h_abs.push(h.abs);
+        c.h_phase_rad.push(h.phase_rad);
+        c.s_x.push(s_x);
+        c.s_c.push(s_c);
+        c.series.amplitude.push((2.0 * s_c * dw).sqrt());
+        c.series.phase_rad.push(h.phase_rad + base[k]);
+    }
+    Ok(c)
 }
 
 fn draw_phases(seed: u64, stream: u64, n: usize) -> Vec<f64> {
