@@ -506,57 +506,10 @@ where
     let mut report_axes = Axis::ALL.map(|a| peaks[a as usize].fit(a, &axes[a as usize], margin));
 
     // Translation factor.
-    let (t_mode, s, t_binding) = match config.translation {
-        Translation::Auto => {
-            let b = most_constrained(&report_axes, &LINEAR);
-            let bound = b.map_or(f64::INFINITY, |l| {
-                report_axes[l.axis as usize].get(l.quantity).factor_bound
-            });
-            if bound < 1.0 {
-                ("auto", bound, b)
-            } else {
-                ("auto", 1.0, None)
-            }
-        }
-        Translation::Fixed(factor) => {
-            if let Some((l, max_factor)) = worst_overflow(&report_axes, &LINEAR, factor) {
-                let q = report_axes[l.axis as usize].get(l.quantity);
-                return Err(Error::TranslationOverflow {
-                    axis: l.axis,
-                    quantity: l.quantity,
-                    factor,
-                    peak: q.peak,
-                    limit: q.limit,
-                    max_factor,
-                });
-            }
-            ("fixed", factor, None)
-        }
-    };
+    let (t_mode, s, t_binding) = translation_factor(&report_axes, config)?;
 
     // Rotation factor.
-    let (k, r_binding) = match config.rotation {
-        RotationMode::Exact => {
-            if let Some((l, _)) = worst_overflow(&report_axes, &ANGULAR, 1.0) {
-                let q = report_axes[l.axis as usize].get(l.quantity);
-                return Err(Error::AngleOverLimit {
-                    axis: l.axis,
-                    quantity: l.quantity,
-                    peak: q.peak,
-                    limit: q.limit,
-                });
-            }
-            (1.0, None)
-        }
-        RotationMode::Scale => {
-            let b = most_constrained(&report_axes, &ANGULAR);
-            let bound = b.map_or(f64::INFINITY, |l| {
-                report_axes[l.axis as usize].get(l.quantity).factor_bound
-            });
-            if bound < 1.0 { (bound, b) } else { (1.0, None) }
-        }
-        RotationMode::Saturate => (1.0, None),
-    };
+    let (k, r_binding) = rotation_factor(&report_axes, config)?;
 
     let mut clipped = false;
     for axis in Axis::ALL {
@@ -601,5 +554,70 @@ where
         axes,
         rotation: config.rotation,
         report,
+    })
+}
+
+/// The translation factor s of `config` over the peaks in `report_axes` (see [`fit`]): its
+/// mode's name, s and the limit that binds it; refused where a fixed factor overflows.
+fn translation_factor(
+    report_axes: &[AxisFit; 4],
+    config: &ScaleConfig,
+) -> Result<(&'static str, f64, Option<LimitRef>), Error> {
+    Ok(match config.translation {
+        Translation::Auto => {
+            let b = most_constrained(report_axes, &LINEAR);
+            let bound = b.map_or(f64::INFINITY, |l| {
+                report_axes[l.axis as usize].get(l.quantity).factor_bound
+            });
+            if bound < 1.0 {
+                ("auto", bound, b)
+            } else {
+                ("auto", 1.0, None)
+            }
+        }
+        Translation::Fixed(factor) => {
+            if let Some((l, max_factor)) = worst_overflow(report_axes, &LINEAR, factor) {
+                let q = report_axes[l.axis as usize].get(l.quantity);
+                return Err(Error::TranslationOverflow {
+                    axis: l.axis,
+                    quantity: l.quantity,
+                    factor,
+                    peak: q.peak,
+                    limit: q.limit,
+                    max_factor,
+                });
+            }
+            ("fixed", factor, None)
+        }
+    })
+}
+
+/// The rotation factor k of `config` over the peaks in `report_axes` (see [`fit`]) and the
+/// limit that binds it; refused where `Exact` angles exceed a limit.
+fn rotation_factor(
+    report_axes: &[AxisFit; 4],
+    config: &ScaleConfig,
+) -> Result<(f64, Option<LimitRef>), Error> {
+    Ok(match config.rotation {
+        RotationMode::Exact => {
+            if let Some((l, _)) = worst_overflow(report_axes, &ANGULAR, 1.0) {
+                let q = report_axes[l.axis as usize].get(l.quantity);
+                return Err(Error::AngleOverLimit {
+                    axis: l.axis,
+                    quantity: l.quantity,
+                    peak: q.peak,
+                    limit: q.limit,
+                });
+            }
+            (1.0, None)
+        }
+        RotationMode::Scale => {
+            let b = most_constrained(report_axes, &ANGULAR);
+            let bound = b.map_or(f64::INFINITY, |l| {
+                report_axes[l.axis as usize].get(l.quantity).factor_bound
+            });
+            if bound < 1.0 { (bound, b) } else { (1.0, None) }
+        }
+        RotationMode::Saturate => (1.0, None),
     })
 }
