@@ -83,7 +83,7 @@ fn steady_state_ticks_do_not_allocate() {
         plan_json: plan.to_json().to_string(),
         start_unix_ns: 0,
         tick_hz: config.tick_hz,
-        mode: "simulate-fast",
+        mode: format::RunMode::SimulateFast,
     };
     // Room for every record of the test, so a slow logger cannot make the tick report a loss.
     let logger = Logger::start(&dir, info, 20_000, false).expect("logger");

@@ -297,7 +297,7 @@ pub fn test_logger(name: &str, plan: &plan::run_plan::RunPlan) -> (daemon::log::
         plan_json: "{}".into(),
         start_unix_ns: 0,
         tick_hz: 50.0,
-        mode: "simulate-fast",
+        mode: format::RunMode::SimulateFast,
     };
     let dir = temp_dir(name);
     let logger = daemon::log::Logger::start(&dir, info, 100_000, true).expect("logger");

@@ -385,7 +385,7 @@ fn connect(
     run_s: f64,
 ) -> anyhow::Result<Connected> {
     let sim = Simulation::start(&setup.axes, Simulation::paced(setup), None)?;
-    let info = crate::runner::run_info(plan, config, "simulate");
+    let info = crate::runner::run_info(plan, config, format::RunMode::Simulate);
     let logger = Logger::start(log_dir, info, config.queue_ticks, false)?;
     // The virtual controllers speak the native protocol: no driver takes this clock.
     let driver_clock: stepper::clock::SharedClock = Arc::new(stepper::clock::SystemClock::start());

@@ -21,7 +21,6 @@
 use crate::config::Config;
 use crate::log::{LogTap, Tapped};
 use crate::options::{RunOptions, StopFlags, Verbosity};
-use crate::setup::Setup;
 use format::Phase;
 use format::axes::{AxisId, ControllerId, PerController};
 use format::{Level, TickRecord};
@@ -240,8 +239,7 @@ pub fn start_block(
         config.ramp_s
     );
     // The plan's own summary lines: wind and spectrum, band, ship, synthesised sea.
-    let text = plan.to_text();
-    for l in text.lines().skip(1).take(4) {
+    for l in plan.sea_text().lines() {
         let _ = writeln!(s, "  sea          {l}");
     }
     let _ = writeln!(s, "  scale        {}", plan.kinematics.report());
@@ -286,20 +284,6 @@ pub fn controllers_line(paths: &PerController<String>, kinds: PerController<Driv
         part(ControllerId::A),
         part(ControllerId::B)
     )
-}
-
-/// A live view that cannot start is bad input (exit status 2): `--live`'s when given there,
-/// else the platform config's `[live]`.
-pub fn live_error(
-    e: crate::live::LiveError,
-    from_command_line: bool,
-    setup: &Setup,
-) -> anyhow::Error {
-    if from_command_line {
-        plan::input::CommandLineError::new(format!("--live {}: {e}", e.addr)).into()
-    } else {
-        plan::input::InputError::file(setup.config_path(), format!("live.address: {e}")).into()
-    }
 }
 
 fn run(rx: Receiver<Item>, shared: Arc<Shared>, opts: ConsoleOptions, tty: bool) {

@@ -214,7 +214,7 @@ pub struct RunInfo {
     /// Tick rate, Hz.
     pub tick_hz: f64,
     /// Whether the run is simulated, and fast.
-    pub mode: &'static str,
+    pub mode: format::RunMode,
 }
 
 /// The tick side of the logger: non-blocking, allocation-free for tick records.
@@ -817,7 +817,7 @@ impl Writer {
             seed: info.seed,
             start_unix_ns: info.start_unix_ns,
             tick_hz: info.tick_hz,
-            mode: info.mode.to_owned(),
+            mode: info.mode.name().to_owned(),
         };
         let text = |t: &str| BTreeMap::from([(METADATA_TEXT_KEY.to_owned(), t.to_owned())]);
         let records = [
@@ -1017,7 +1017,7 @@ mod tests {
             plan_json: "{}".into(),
             start_unix_ns: 0,
             tick_hz: 50.0,
-            mode: "test",
+            mode: format::RunMode::Simulate,
         }
     }
 

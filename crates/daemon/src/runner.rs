@@ -107,20 +107,52 @@ impl Outcome {
 /// Called at the start of every tick with its deadline (simulated fault injection).
 pub type TickHook = Box<dyn FnMut(Duration) + Send>;
 
+/// A fault that ends a run with every controller emergency-stopped (exit status 3).
+#[derive(Debug, thiserror::Error)]
+pub enum RunFault {
+    /// A controller's link failed.
+    #[error("{0}")]
+    Link(#[from] LinkFault),
+    /// A homed axis read what homing cannot accept.
+    #[error("homing: {0}")]
+    Homing(#[from] crate::homing::HomingError),
+    /// Homing took longer than its timeout.
+    #[error("homing timed out after {elapsed_s:.2} s (homing.timeout_s = {timeout_s:.1}): {late}")]
+    HomingTimeout {
+        /// How long homing ran, s.
+        elapsed_s: f64,
+        /// The timeout, s.
+        timeout_s: f64,
+        /// The axes not homed, with what they reported.
+        late: String,
+    },
+    /// The model or the kinematics could not give a tick's targets.
+    #[error("kinematics: {0}")]
+    Kinematics(#[from] kinematics::Error),
+    /// A point-to-point move did not end at neutral within its allowance.
+    #[error("{phase} did not end at neutral: {off}")]
+    NotAtNeutral {
+        /// The phase whose move it was (move-to-start or park).
+        phase: Phase,
+        /// Where the axes ended.
+        off: String,
+    },
+}
+
 /// Why the loop stopped before parking.
 #[derive(Debug)]
 pub enum Abort {
-    /// A controller or kinematics fault, described.
-    Fault(String),
+    /// A controller, homing or kinematics fault.
+    Fault(RunFault),
     /// A limit switch tripped on an axis.
     LimitSwitch(AxisId, u8),
     /// A second stop request.
     AtOnce,
 }
 
-impl From<LinkFault> for Abort {
-    fn from(f: LinkFault) -> Self {
-        Abort::Fault(f.to_string())
+impl<E: Into<RunFault>> From<E> for Abort {
+    fn from(f: E) -> Self {
+        Abort::Fault(f.into())
     }
 }
 
@@ -612,7 +644,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                         rec.feedback_position = axis.from_usteps(usteps);
                         rec.status = status;
                         let state = axis_state(a, homing.axes[a], usteps, status)
-                            .map_err(|e| Abort::Fault(format!("homing: {e}")))?;
+                            .map_err(RunFault::from)?;
                         if state == AxisHomingState::Homed && !self.homing.done[a] {
                             self.homing.done[a] = true;
                             let (unit, k) = a.kind().display();
@@ -665,11 +697,12 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                         )
                     })
                     .collect();
-                return Err(Abort::Fault(format!(
-                    "homing timed out after {elapsed_s:.2} s (homing.timeout_s = {:.1}): {}",
-                    homing.timeout.as_secs_f64(),
-                    late.join(", ")
-                )));
+                return Err(RunFault::HomingTimeout {
+                    elapsed_s,
+                    timeout_s: homing.timeout.as_secs_f64(),
+                    late: late.join(", "),
+                }
+                .into());
             }
             Change::None => {}
         }
@@ -685,10 +718,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
     ) -> Result<PerAxis<plan::sample::Target>, Abort> {
         // The evaluators re-anchor by themselves after a jump.
         let _ = jumped;
-        let (sample, step) = self
-            .program
-            .sample(n)
-            .map_err(|e| Abort::Fault(format!("kinematics: {e}")))?;
+        let (sample, step) = self.program.sample(n).map_err(RunFault::from)?;
         let (ramp, change) = self.life.on_sea_time(sample.t_s);
         let targets = self.planners.follow(&sample.targets, ramp);
         self.tel.motion(&sample, ramp.r);
@@ -797,11 +827,11 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             if self.goal_wait.ticks as f64 * self.setup.period.as_secs_f64()
                 > PARK_CONFIRM_WITHIN.as_secs_f64() + self.links.max_lag_s()
             {
-                return Err(Abort::Fault(format!(
-                    "{} did not end at neutral: {}",
-                    self.life.phase().name(),
-                    self.off_neutral()
-                )));
+                return Err(RunFault::NotAtNeutral {
+                    phase: self.life.phase(),
+                    off: self.off_neutral(),
+                }
+                .into());
             }
         }
         if planned && reported {
@@ -974,7 +1004,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                     .notifier
                     .stopping("controller fault: emergency stop");
                 Ending::ControllerFault {
-                    fault,
+                    fault: fault.to_string(),
                     estop: self.links.estop(ESTOP_CONFIRM_WITHIN).describe(),
                 }
             }
@@ -1292,7 +1322,7 @@ fn log_plan_events(sender: &LogSender, plan: &RunPlan, program: Option<&Program>
 
 /// The log's identity records of a run of `plan` on `config` started now, in `mode`
 /// (`simulate-fast`, `simulate` or `hardware`).
-pub(crate) fn run_info(plan: &RunPlan, config: &Config, mode: &'static str) -> RunInfo {
+pub(crate) fn run_info(plan: &RunPlan, config: &Config, mode: format::RunMode) -> RunInfo {
     RunInfo {
         profile_name: plan.profile.name.clone(),
         profile_text: plan.profile.text.clone(),
@@ -1304,6 +1334,16 @@ pub(crate) fn run_info(plan: &RunPlan, config: &Config, mode: &'static str) -> R
             .map_or(0, |d| d.as_nanos() as u64),
         tick_hz: config.tick_hz,
         mode,
+    }
+}
+
+/// A live view that cannot start is bad input (exit status 2): `--live`'s when given there,
+/// else the platform config's `[live]`.
+fn live_error(e: crate::live::LiveError, from_command_line: bool, setup: &Setup) -> anyhow::Error {
+    if from_command_line {
+        plan::input::CommandLineError::new(format!("--live {}: {e}", e.addr)).into()
+    } else {
+        plan::input::InputError::file(setup.config_path(), format!("live.address: {e}")).into()
     }
 }
 
@@ -1319,12 +1359,11 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
         Arc::new(SystemClock::start())
     };
     let (sim, paths) = start_simulation(opts, &setup, &clock)?;
-    let mode = match (opts.simulate, opts.fast) {
-        (true, true) => "simulate-fast",
-        (true, false) => "simulate",
-        _ => "hardware",
-    };
-    let mut info = run_info(&plan, &config, mode);
+    let mut info = run_info(
+        &plan,
+        &config,
+        format::RunMode::of(opts.simulate, opts.fast),
+    );
     if let Some(p) = &program {
         // A campaign's log is named after the campaign; its profile records are the first
         // segment's.
@@ -1423,7 +1462,7 @@ fn start_outputs(
     let live = match opts.live.or(config.live.addr) {
         Some(addr) => Some(
             crate::live::Live::start(addr, info.start_unix_ns, scene)
-                .map_err(|e| crate::console::live_error(e, opts.live.is_some(), setup))?,
+                .map_err(|e| live_error(e, opts.live.is_some(), setup))?,
         ),
         None => None,
     };

@@ -123,3 +123,35 @@ impl RecoveredMetadata {
         })
     }
 }
+
+/// How a run met its controllers and its clock: the `run` metadata's `mode`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunMode {
+    /// Virtual controllers on simulated time (`--simulate --fast`).
+    SimulateFast,
+    /// Virtual controllers in real time (`--simulate`).
+    Simulate,
+    /// The configured controllers, in real time.
+    Hardware,
+}
+
+impl RunMode {
+    /// Its name in the log (`simulate-fast`, `simulate`, `hardware`).
+    pub fn name(self) -> &'static str {
+        match self {
+            RunMode::SimulateFast => "simulate-fast",
+            RunMode::Simulate => "simulate",
+            RunMode::Hardware => "hardware",
+        }
+    }
+
+    /// The mode of a run with or without virtual controllers (`simulate`) and simulated time
+    /// (`fast`, which needs `simulate`).
+    pub fn of(simulate: bool, fast: bool) -> RunMode {
+        match (simulate, fast) {
+            (true, true) => RunMode::SimulateFast,
+            (true, false) => RunMode::Simulate,
+            _ => RunMode::Hardware,
+        }
+    }
+}

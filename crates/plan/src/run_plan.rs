@@ -304,12 +304,12 @@ impl RunPlan {
         })
     }
 
-    /// The readable summary a person wants first.
-    pub fn to_text(&self) -> String {
+    /// The sea in four lines, each ending in a newline: wind and spectrum, band, ship,
+    /// synthesised sea ([`RunPlan::to_text`] after its first line; the start block's `sea`).
+    pub fn sea_text(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
         let cfg = &self.profile.model;
-        let _ = writeln!(s, "profile {} (seed {})", self.profile.name, cfg.seed);
         if let Some(u) = self.sea.wind_speed_mps {
             let _ = write!(s, "wind {u:.2} m/s, ");
         }
@@ -343,6 +343,16 @@ impl RunPlan {
             "synthesised sea (the band as the ship meets it): Hs {:.3} m",
             self.sea.hs_synth_m
         );
+        s
+    }
+
+    /// The readable summary a person wants first.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let cfg = &self.profile.model;
+        let _ = writeln!(s, "profile {} (seed {})", self.profile.name, cfg.seed);
+        s.push_str(&self.sea_text());
         let _ = writeln!(
             s,
             "{:<6} {:>12} {:>12}   (over {:.0} s)",
