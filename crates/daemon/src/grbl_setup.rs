@@ -9,7 +9,6 @@ use plan::input::CommandLineError;
 use std::path::Path;
 use std::sync::Arc;
 use stepper::clock::SystemClock;
-use stepper::driver::DriverKind;
 use stepper::grbl::GrblDriver;
 use stepper::transport::SerialTransport;
 
@@ -23,16 +22,16 @@ pub fn grbl_setup(config: &Path, key: &str) -> anyhow::Result<Vec<String>> {
         .ok_or_else(|| CommandLineError::new(format!("--controller {key}: allowed a or b")))?;
     let setup = Setup::new(&config)?;
     let l = &setup.links[c];
-    if l.driver != DriverKind::Grbl {
+    let Some(grbl) = l.driver.grbl() else {
         return Err(CommandLineError::new(format!(
             "--controller {key}: controllers.{key}.driver is \"{}\" in {}, not \"grbl\"",
-            l.driver.name(),
+            l.driver.kind().name(),
             setup.config_path().display()
         ))
         .into());
-    }
+    };
     let fail = |e: String| ControllerFailure(format!("{c} on {}: {e}", l.port));
     let t = SerialTransport::open(&l.port, l.baud).map_err(|e| fail(e.to_string()))?;
-    let mut d = GrblDriver::new(t, l.grbl.clone(), Arc::new(SystemClock::start()));
+    let mut d = GrblDriver::new(t, grbl.clone(), Arc::new(SystemClock::start()));
     Ok(d.setup(setup.axes.of(c)).map_err(|e| fail(e.to_string()))?)
 }

@@ -4,72 +4,18 @@
 //! places at the axis's `travel_min` (the switch is the lower travel end). After homing the
 //! counter means `travel_min`, so move-to-start no longer trusts a counter from power-up.
 //!
-//! The config part ([`AxisHoming`], [`HomingConfig`]) is parsed in `config`; [`Homing`] is what
+//! The config part (`plan::platform::AxisHoming`, [`HomingConfig`]) is `plan`'s ([axes] and
+//! [homing] of the platform config); [`Homing`] is what
 //! setup derives (rates in microsteps/s, the home position, the timeout); [`HomingRun`] is the
 //! runner's progress through the phase, a pure function of the replies.
 
 use format::axes::{AxisId, ControllerId, PerAxis};
 use plan::input::InputError;
+use plan::platform::{HomeMode, HomingConfig};
 use std::time::Duration;
 use stepper::axis::Axis;
 use stepper::driver::DriverKind;
 use stepper::protocol::AxisStatus;
-
-/// How an axis is homed (`[axes.NAME] home`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum HomeMode {
-    /// `"lower-switch"`: run down to the lower limit switch (the default where one exists).
-    LowerSwitch,
-    /// `"none"`: the counter is trusted as it is (the default for the continuous rotary
-    /// table, which has no switch).
-    None,
-}
-
-impl HomeMode {
-    /// The config's spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            HomeMode::LowerSwitch => "lower-switch",
-            HomeMode::None => "none",
-        }
-    }
-}
-
-/// One axis's homing as configured.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AxisHoming {
-    /// How it is homed.
-    pub mode: HomeMode,
-    /// Homing speed, m/s or rad/s (None: [`DEFAULT_HOME_SPEED_SHARE`] of the speed limit).
-    pub speed_m_or_rad_per_s: Option<f64>,
-}
-
-/// The homing part of the platform config.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HomingConfig {
-    /// Level, lift, swing, rotary.
-    pub axes: [AxisHoming; 4],
-    /// `[homing] timeout_s` (None: [`default_timeout`]).
-    pub timeout_s: Option<f64>,
-}
-
-impl HomingConfig {
-    /// The built-in choice: home every axis that has a lower switch (every axis with travel
-    /// ends), none on a continuous axis.
-    pub fn builtin(continuous: [bool; 4]) -> HomingConfig {
-        HomingConfig {
-            axes: continuous.map(|c| AxisHoming {
-                mode: if c {
-                    HomeMode::None
-                } else {
-                    HomeMode::LowerSwitch
-                },
-                speed_m_or_rad_per_s: None,
-            }),
-            timeout_s: None,
-        }
-    }
-}
 
 /// The homing speed when none is given: this share of the axis's speed limit.
 pub const DEFAULT_HOME_SPEED_SHARE: f64 = 0.5;
@@ -183,7 +129,7 @@ pub fn check_drivers(
     config_path: &std::path::Path,
 ) -> Result<(), InputError> {
     for c in ControllerId::ALL {
-        if drivers[c.index()] != DriverKind::Grbl {
+        if drivers[c.index()].homes_with_hm() {
             continue;
         }
         for a in c.axes() {

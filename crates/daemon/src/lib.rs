@@ -21,6 +21,7 @@
 pub mod bench_tick;
 pub mod config;
 pub mod console;
+pub mod controllers;
 pub mod grbl_setup;
 pub mod homing;
 pub mod lifecycle;

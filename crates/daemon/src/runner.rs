@@ -53,7 +53,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use stepper::clock::{Clock, ManualClock, SharedClock, SystemClock};
 use stepper::controller::Controller;
-use stepper::driver::{Driver, DriverKind, ESTOP_CONFIRM_WITHIN, NativeDriver, TickReply};
+use stepper::driver::{Driver, ESTOP_CONFIRM_WITHIN, NativeDriver, TickReply};
 use stepper::grbl::GrblDriver;
 use stepper::protocol::AxisStatus;
 use stepper::transport::SerialTransport;
@@ -139,6 +139,17 @@ pub enum RunFault {
     },
 }
 
+/// Why a SIGHUP's re-read of the profile gave no plan (the run goes on unchanged).
+#[derive(Debug, thiserror::Error)]
+pub enum ReloadError {
+    /// The file does not load or plan (located).
+    #[error("{0}")]
+    Input(InputError),
+    /// The re-read's thread ended without an answer.
+    #[error("the re-read stopped without an answer")]
+    Stopped,
+}
+
 /// Why the loop stopped before parking.
 #[derive(Debug)]
 pub enum Abort {
@@ -170,7 +181,7 @@ struct RunIo {
     stop_now: bool,
     hook: Option<TickHook>,
     /// A SIGHUP's re-read and re-plan, running off the tick.
-    reload: Option<std::sync::mpsc::Receiver<Result<RunPlan, String>>>,
+    reload: Option<std::sync::mpsc::Receiver<Result<RunPlan, ReloadError>>>,
 }
 
 impl RunIo {
@@ -467,7 +478,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                 let plan = source
                     .load()
                     .and_then(|p| RunPlan::new(p, platform))
-                    .map_err(|e| e.to_string());
+                    .map_err(ReloadError::Input);
                 let _ = tx.send(plan);
             });
         match spawned {
@@ -499,9 +510,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         let result = match rx.try_recv() {
             Ok(r) => r,
             Err(std::sync::mpsc::TryRecvError::Empty) => return,
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                Err("the re-read stopped without an answer".into())
-            }
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => Err(ReloadError::Stopped),
         };
         self.io.reload = None;
         match result {
@@ -1056,9 +1065,9 @@ pub fn open_drivers(
             controller: c,
             error: e.into(),
         })?;
-        if l.driver == DriverKind::Grbl && peers == Peers::Configured {
+        if let (Some(grbl), Peers::Configured) = (l.driver.grbl(), peers) {
             drivers.push(Box::new(
-                GrblDriver::new(t, l.grbl.clone(), clock.clone()).with_wire_name(format!(
+                GrblDriver::new(t, grbl.clone(), clock.clone()).with_wire_name(format!(
                     "{} {}",
                     c.name(),
                     paths[c]
@@ -1068,7 +1077,7 @@ pub fn open_drivers(
         }
         // The virtual controllers are named after their controller (`sim-a`, `sim-b`).
         let name = match peers {
-            Peers::Configured => l.identity.clone(),
+            Peers::Configured => l.driver.identity().map(str::to_owned),
             Peers::Virtual { .. } => Some(crate::sim::Simulation::name(c)),
         };
         drivers.push(Box::new(
@@ -1415,8 +1424,8 @@ fn load_setup(opts: &RunOptions) -> anyhow::Result<(Config, Setup)> {
         crate::homing::check_drivers(
             &setup.homing,
             [
-                setup.links[ControllerId::A].driver,
-                setup.links[ControllerId::B].driver,
+                setup.links[ControllerId::A].driver.kind(),
+                setup.links[ControllerId::B].driver.kind(),
             ],
             setup.config_path(),
         )?;

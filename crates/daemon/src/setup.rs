@@ -3,6 +3,7 @@
 //! [`InputError`] (exit status 2) naming the config file and key.
 
 use crate::config::Config;
+use crate::controllers::DriverConfig;
 use format::axes::{AxisId, ControllerId, PerAxis, PerController};
 use plan::input::InputError;
 use std::path::{Path, PathBuf};
@@ -10,7 +11,6 @@ use std::time::Duration;
 use stepper::axis::Axis;
 use stepper::bandwidth::{DEFAULT_MARGIN, check_bandwidth, tick_bytes_for};
 use stepper::controller::LinkConfig;
-use stepper::driver::DriverKind;
 use stepper::grbl::GrblConfig;
 use stepper::planner::Planner;
 
@@ -26,14 +26,10 @@ pub struct LinkSetup {
     pub link: LinkConfig,
     /// Wire time of one exchange plus the answer allowance.
     pub min_reply_timeout: Duration,
-    /// The driver.
-    pub driver: DriverKind,
-    /// The name a native controller must report (None: any).
-    pub identity: Option<String>,
-    /// GRBL's settings (with `driver = "grbl"`).
-    pub grbl: GrblConfig,
-    /// Each tick's answer is read at the next tick (`link.pipeline`; native controllers only:
-    /// GRBL's driver never waits within a tick).
+    /// The driver and its own settings.
+    pub driver: DriverConfig,
+    /// Each tick's answer is read at the next tick (`link.pipeline`, for a driver that
+    /// [can](DriverConfig::can_pipeline)).
     pub pipeline: bool,
 }
 
@@ -90,14 +86,14 @@ impl Setup {
         for c in ControllerId::ALL {
             let port = &config.controllers[c.index()];
             let key = format!("controllers.{}", c.key());
-            if port.driver == DriverKind::Grbl {
-                check_grbl(&axes, c, port).map_err(|m| err(format!("{key}: {m}")))?;
+            if let Some(g) = port.driver.grbl() {
+                check_grbl(&axes, c, port.baud, g).map_err(|m| err(format!("{key}: {m}")))?;
             }
             let bytes = tick_bytes_for(axes.of(c));
             check_bandwidth(port.baud, config.tick_hz, bytes, DEFAULT_MARGIN)
                 .map_err(|e| err(format!("{key}.baud / tick_hz: {e}")))?;
             let min = LinkConfig::min_reply_timeout_with(port.baud, bytes, port.answer_allowance);
-            let link = derive_link(period, min, config.retries, config.fault_after).ok_or_else(
+            let link = derive_link(period, min, config.link.retries, config.link.fault_after).ok_or_else(
                 || {
                     err(format!(
                         "{key}.baud / tick_hz: one exchange needs {:.2} ms ({} bytes at {} baud plus the {} ms answer allowance, answer_ms), longer than the {:.2} ms tick",
@@ -109,11 +105,11 @@ impl Setup {
                     ))
                 },
             )?;
-            if link.retries < config.retries {
+            if link.retries < config.link.retries {
                 notes.push(format!(
                     "{key}: {} retries per tick instead of {}: each attempt needs {:.1} ms at {} baud and the tick is {:.1} ms",
                     link.retries,
-                    config.retries,
+                    config.link.retries,
                     min.as_secs_f64() * 1e3,
                     port.baud,
                     period.as_secs_f64() * 1e3
@@ -124,10 +120,8 @@ impl Setup {
                 baud: port.baud,
                 link,
                 min_reply_timeout: min,
-                driver: port.driver,
-                identity: port.identity.clone(),
-                grbl: port.grbl.clone(),
-                pipeline: config.pipeline && port.driver == DriverKind::Native,
+                driver: port.driver.clone(),
+                pipeline: config.link.pipeline && port.driver.can_pipeline(),
             });
         }
         let homing = crate::homing::Homing::derive(&config.homing, &axes);
@@ -169,15 +163,15 @@ enum GrblSetupError {
 fn check_grbl(
     axes: &PerAxis<Axis>,
     c: ControllerId,
-    port: &crate::config::ControllerPort,
+    baud: u32,
+    g: &GrblConfig,
 ) -> Result<(), GrblSetupError> {
-    let g = &port.grbl;
     g.validate()?;
     let letters = stepper::grbl::grbl_axes(g.axis_letters)?;
     let traffic = stepper::grbl::grbl_traffic(axes.of(c), letters);
     stepper::grbl::check_grbl_bandwidth(
         traffic,
-        port.baud,
+        baud,
         1.0 / g.segment_s,
         g.poll_hz,
         g.lead_s,

@@ -167,6 +167,24 @@ pub fn positive_or(
     }
 }
 
+/// An optional integer key within `lo ..= hi`, or `default` when absent; the error is the
+/// value's span and the message (`allowed lo..=hi`), for the caller to locate.
+pub fn int_in_or(
+    v: Option<&toml::Spanned<i64>>,
+    default: u32,
+    lo: i64,
+    hi: i64,
+) -> Result<u32, (Range<usize>, String)> {
+    match v {
+        None => Ok(default),
+        Some(s) if (lo..=hi).contains(s.get_ref()) => Ok(*s.get_ref() as u32),
+        Some(s) => Err((
+            s.span(),
+            format!("{} is out of range: allowed {lo}..={hi}", s.get_ref()),
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

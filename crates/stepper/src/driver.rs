@@ -38,6 +38,15 @@ impl DriverKind {
             DriverKind::Grbl => "grbl",
         }
     }
+
+    /// Whether the daemon can home an axis through this driver with the protocol's `HM`
+    /// (GRBL has its own cycle, which the driver does not run).
+    pub fn homes_with_hm(self) -> bool {
+        match self {
+            DriverKind::Native => true,
+            DriverKind::Grbl => false,
+        }
+    }
 }
 
 /// What one tick's exchange brought back.

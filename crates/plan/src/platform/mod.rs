@@ -1,5 +1,11 @@
 //! The platform the daemon drives: its four axes (from `stepper`, the one place the built-in
-//! paper platform is defined) and their limits as the kinematics sees them.
+//! paper platform is defined) and their limits as the kinematics sees them; the platform
+//! config's `[axes]` and `[homing]` tables ([`AxesSection`], [`HomingSection`]) and how each
+//! axis is homed ([`HomingConfig`]).
+
+mod section;
+
+pub use section::{AxesSection, AxisHoming, HomeMode, HomingConfig, HomingSection};
 
 use kinematics::{AngularAxisLimits, LinearAxisLimits, PlatformLimits};
 use stepper::axis::AxisConfig;

@@ -24,71 +24,20 @@
 use crate::log::{LogTap, Tapped};
 use format::scene::SceneGeometry;
 use format::{EventMsg, Level, MESSAGE_ENCODING, SCHEMA_ENCODING, TickRecord, Topic};
-use plan::input::InputError;
-use serde::Deserialize;
-use std::net::{IpAddr, Ipv4Addr, SocketAddr};
-use std::path::Path;
+use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
-use toml::Spanned;
 
-/// The port of a live view given no address (Foxglove's usual WebSocket port).
-pub const DEFAULT_PORT: u16 = 8765;
-/// The address of a live view given none: this machine only.
-pub const DEFAULT_ADDR: SocketAddr = SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), DEFAULT_PORT);
+pub mod config;
+
+pub use config::{DEFAULT_ADDR, DEFAULT_PORT, LiveConfig, parse_addr};
+
 /// Records the logger thread may queue for the live thread before it drops them, records.
 pub const LIVE_QUEUE: usize = 512;
 /// Messages the SDK buffers per client before it drops that client's oldest.
 pub const CLIENT_BACKLOG: usize = 4096;
-
-/// `[live]` as written in the platform config.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawLive {
-    enabled: Option<bool>,
-    address: Option<Spanned<String>>,
-}
-
-/// The validated `[live]` table: where to serve the live view, if at all (default: off).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct LiveConfig {
-    /// The address to serve on (None: no live view).
-    pub addr: Option<SocketAddr>,
-}
-
-/// `ADDR` of `--live ADDR` or `[live] address`: `IP:PORT`, or a bare `PORT` on 127.0.0.1
-/// (port 0: any free port, printed at start).
-pub fn parse_addr(s: &str) -> Result<SocketAddr, String> {
-    let s = s.trim();
-    if let Ok(port) = s.parse::<u16>() {
-        return Ok(SocketAddr::new(IpAddr::V4(Ipv4Addr::LOCALHOST), port));
-    }
-    s.parse::<SocketAddr>().map_err(|_| {
-        format!("\"{s}\" is not an address: give IP:PORT (127.0.0.1:8765, [::1]:8765) or a port")
-    })
-}
-
-/// Validates `[live]`: the table turns the live view on (`enabled = false` turns it off again);
-/// `address` defaults to [`DEFAULT_ADDR`].
-pub(crate) fn parse(
-    raw: Option<&RawLive>,
-    path: &Path,
-    text: &str,
-) -> Result<LiveConfig, InputError> {
-    let Some(raw) = raw else {
-        return Ok(LiveConfig::default());
-    };
-    let addr = match &raw.address {
-        None => DEFAULT_ADDR,
-        Some(a) => parse_addr(a.get_ref())
-            .map_err(|m| InputError::at(path, text, Some(a.span()), Some("live.address"), m))?,
-    };
-    Ok(LiveConfig {
-        addr: raw.enabled.unwrap_or(true).then_some(addr),
-    })
-}
 
 /// Why the live view could not start (bad input: exit status 2).
 #[derive(Debug, thiserror::Error)]
@@ -412,6 +361,7 @@ fn serve(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     #[test]
     fn addresses() {
