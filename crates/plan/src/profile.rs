@@ -275,6 +275,57 @@ impl Builder<'_> {
     }
 
     fn build(&mut self, raw: RawProfile) -> Result<Profile, InputError> {
+        let seed = self.version_and_seed(&raw)?;
+        let sea = self.sea(raw.sea)?;
+
+        let ship_span = raw.ship.span();
+        let ship = raw.ship.into_inner();
+        let ship_speed_mps = self.ship_speed(&ship, ship_span)?;
+        let heading_rad = self
+            .finite("ship.heading_deg", &ship.heading_deg, 0.0)?
+            .to_radians();
+        let dofs = self.dofs(&ship)?;
+        debug_assert_eq!(dofs.len(), DOF_COUNT);
+        let model = ModelConfig {
+            seed,
+            spectrum: sea.spectrum,
+            band: sea.band,
+            phases: sea.phases,
+            ship_speed_mps,
+            heading_rad,
+            encounter: match ship.encounter.unwrap_or(RawEncounter::Paper) {
+                RawEncounter::Paper => Encounter::Paper,
+                RawEncounter::Exact => Encounter::Exact,
+            },
+            dofs,
+        };
+
+        let mount = self.mount(raw.mount.as_ref())?;
+        let scale = self.scale(raw.scale.as_ref())?;
+
+        let name = raw.name.unwrap_or_else(|| {
+            self.path
+                .file_stem()
+                .map_or("profile".into(), |s| s.to_string_lossy().into_owned())
+        });
+        let profile = Profile {
+            path: self.path.to_path_buf(),
+            text: self.text.to_owned(),
+            name,
+            model,
+            wind_speed_mps: sea.wind_speed_mps,
+            mount,
+            scale,
+            spans: std::mem::take(&mut self.spans),
+        };
+        // Model parameters are range-checked by the model itself; locate its verdict here so
+        // that a loaded profile is always one that plans.
+        wave::Components::plan(&profile.model).map_err(|e| profile.model_error(&e))?;
+        Ok(profile)
+    }
+
+    /// `version` (only 1) and `seed` (`DEFAULT_SEED` if not given).
+    fn version_and_seed(&self, raw: &RawProfile) -> Result<u64, InputError> {
         if let Some(v) = &raw.version
             && *v.get_ref() != 1
         {
@@ -284,7 +335,7 @@ impl Builder<'_> {
                 format!("version {} is not supported: allowed 1", v.get_ref()),
             ));
         }
-        let seed = match &raw.seed {
+        Ok(match &raw.seed {
             None => DEFAULT_SEED,
             Some(s) => u64::try_from(*s.get_ref()).map_err(|_| {
                 self.err(
@@ -293,10 +344,36 @@ impl Builder<'_> {
                     format!("{} is out of range: allowed 0..=2^63-1", s.get_ref()),
                 )
             })?,
-        };
-        let sea_span = raw.sea.span();
-        let sea = raw.sea.into_inner();
+        })
+    }
+
+    /// The `[sea]` table: spectrum, band and phase mode.
+    fn sea(&mut self, raw: Spanned<RawSea>) -> Result<Sea, InputError> {
+        let sea_span = raw.span();
+        let sea = raw.into_inner();
         let kind = sea.spectrum.unwrap_or(SpectrumKind::Paper);
+        let wind_speed_mps = self.wind_speed(kind, &sea, &sea_span)?;
+        let spectrum = self.spectrum(kind, wind_speed_mps, &sea, &sea_span)?;
+        let band = self.band(&sea)?;
+        let phases = match sea.phases.unwrap_or(RawPhases::Shared) {
+            RawPhases::Shared => PhaseMode::Shared,
+            RawPhases::Independent => PhaseMode::Independent,
+        };
+        Ok(Sea {
+            spectrum,
+            band,
+            phases,
+            wind_speed_mps,
+        })
+    }
+
+    /// `sea.wind_speed_mps` or `sea.wind_grade` (neither for JONSWAP), m/s.
+    fn wind_speed(
+        &mut self,
+        kind: SpectrumKind,
+        sea: &RawSea,
+        sea_span: &Range<usize>,
+    ) -> Result<Option<f64>, InputError> {
         let wind = self.take("sea.wind_speed_mps", &sea.wind_speed_mps);
         let grade = self.take("sea.wind_grade", &sea.wind_grade);
         let wind_speed_mps = match (kind, wind, grade) {
@@ -318,7 +395,7 @@ impl Builder<'_> {
             }
             (_, None, None) => {
                 return Err(self.err(
-                    Some(sea_span),
+                    Some(sea_span.clone()),
                     "sea",
                     "give exactly one of wind_speed_mps (m/s) or wind_grade (1..=12)",
                 ));
@@ -334,6 +411,17 @@ impl Builder<'_> {
                 "spectrum = \"jonswap\" takes hs_m, tp_s and gamma, not a wind speed",
             ));
         }
+        Ok(wind_speed_mps)
+    }
+
+    /// The spectrum of `kind`; `hs_m`, `tp_s` and `gamma` only with JONSWAP.
+    fn spectrum(
+        &mut self,
+        kind: SpectrumKind,
+        wind_speed_mps: Option<f64>,
+        sea: &RawSea,
+        sea_span: &Range<usize>,
+    ) -> Result<Spectrum, InputError> {
         let spectrum = match kind {
             SpectrumKind::Paper => Spectrum::Paper {
                 wind_speed_mps: wind_speed_mps.unwrap_or_default(),
@@ -375,7 +463,12 @@ impl Builder<'_> {
                 }
             }
         }
-        let band = Band {
+        Ok(spectrum)
+    }
+
+    /// The frequency band, rad/s (`DEFAULT_BAND` for what is not given).
+    fn band(&mut self, sea: &RawSea) -> Result<Band, InputError> {
+        Ok(Band {
             omega_min_rad_s: self.finite(
                 "sea.omega_min_rad_s",
                 &sea.omega_min_rad_s,
@@ -392,14 +485,15 @@ impl Builder<'_> {
                 DEFAULT_BAND.d_omega_rad_s,
             )?,
             jitter: sea.jitter.unwrap_or(false),
-        };
+        })
+    }
 
-        let ship_span = raw.ship.span();
-        let ship = raw.ship.into_inner();
+    /// The ship's speed, m/s: exactly one of `speed_kmh`, `speed_mps`, `speed_grade`.
+    fn ship_speed(&mut self, ship: &RawShip, ship_span: Range<usize>) -> Result<f64, InputError> {
         let kmh = self.take("ship.speed_kmh", &ship.speed_kmh);
         let mps = self.take("ship.speed_mps", &ship.speed_mps);
         let sg = self.take("ship.speed_grade", &ship.speed_grade);
-        let ship_speed_mps = match (kmh, mps, sg) {
+        Ok(match (kmh, mps, sg) {
             (Some(v), None, None) => wave::grades::kmh_to_mps(v),
             (None, Some(v), None) => v,
             (None, None, Some(g)) => wave::grades::ship_speed_of_grade_mps(g).map_err(|e| {
@@ -416,10 +510,11 @@ impl Builder<'_> {
                     "give exactly one of speed_kmh, speed_mps or speed_grade (1..=5)",
                 ));
             }
-        };
-        let heading_rad = self
-            .finite("ship.heading_deg", &ship.heading_deg, 0.0)?
-            .to_radians();
+        })
+    }
+
+    /// The six DOFs' models: each DOF's defaults, overridden by its `[ship.<dof>]` table.
+    fn dofs(&mut self, ship: &RawShip) -> Result<[DofModel; DOF_COUNT], InputError> {
         let mut dofs = Dof::ALL.map(DofModel::default_for);
         let raw_dofs = [
             &ship.surge,
@@ -431,52 +526,43 @@ impl Builder<'_> {
         ];
         for (i, raw) in raw_dofs.into_iter().enumerate() {
             let Some(r) = raw else { continue };
-            let name = Dof::ALL[i].name();
-            let d = &mut dofs[i];
-            d.response = Response {
-                natural_period_s: self.finite(
-                    &format!("ship.{name}.natural_period_s"),
-                    &r.natural_period_s,
-                    d.response.natural_period_s,
-                )?,
-                damping: self.finite(
-                    &format!("ship.{name}.damping"),
-                    &r.damping,
-                    d.response.damping,
-                )?,
-                correction: self.finite(
-                    &format!("ship.{name}.correction"),
-                    &r.correction,
-                    d.response.correction,
-                )?,
-            };
-            if let Some(x) = r.excitation {
-                d.excitation = match x {
-                    RawExcitation::Elevation => Excitation::Elevation,
-                    RawExcitation::Slope => Excitation::Slope,
-                };
-            }
-            d.enabled = r.enabled.unwrap_or(true);
+            self.dof(Dof::ALL[i].name(), r, &mut dofs[i])?;
         }
-        debug_assert_eq!(dofs.len(), DOF_COUNT);
-        let model = ModelConfig {
-            seed,
-            spectrum,
-            band,
-            phases: match sea.phases.unwrap_or(RawPhases::Shared) {
-                RawPhases::Shared => PhaseMode::Shared,
-                RawPhases::Independent => PhaseMode::Independent,
-            },
-            ship_speed_mps,
-            heading_rad,
-            encounter: match ship.encounter.unwrap_or(RawEncounter::Paper) {
-                RawEncounter::Paper => Encounter::Paper,
-                RawEncounter::Exact => Encounter::Exact,
-            },
-            dofs,
-        };
+        Ok(dofs)
+    }
 
-        let mount = match &raw.mount {
+    /// One DOF's response, excitation and `enabled` from its `[ship.<name>]` table.
+    fn dof(&mut self, name: &str, r: &RawDof, d: &mut DofModel) -> Result<(), InputError> {
+        d.response = Response {
+            natural_period_s: self.finite(
+                &format!("ship.{name}.natural_period_s"),
+                &r.natural_period_s,
+                d.response.natural_period_s,
+            )?,
+            damping: self.finite(
+                &format!("ship.{name}.damping"),
+                &r.damping,
+                d.response.damping,
+            )?,
+            correction: self.finite(
+                &format!("ship.{name}.correction"),
+                &r.correction,
+                d.response.correction,
+            )?,
+        };
+        if let Some(x) = r.excitation {
+            d.excitation = match x {
+                RawExcitation::Elevation => Excitation::Elevation,
+                RawExcitation::Slope => Excitation::Slope,
+            };
+        }
+        d.enabled = r.enabled.unwrap_or(true);
+        Ok(())
+    }
+
+    /// The `[mount]` table: the terminal's mount and kinematics mode (`DEFAULT_MOUNT`).
+    fn mount(&mut self, raw: Option<&RawMount>) -> Result<Mount, InputError> {
+        Ok(match raw {
             None => DEFAULT_MOUNT,
             Some(m) => Mount {
                 x_m: self.finite("mount.x_m", &m.x_m, DEFAULT_MOUNT.x_m)?,
@@ -490,27 +576,16 @@ impl Builder<'_> {
                     RawKinematics::Paper => KinematicsMode::Paper,
                 },
             },
-        };
+        })
+    }
+
+    /// The `[scale]` table: translation, margin and rotation mode.
+    fn scale(&mut self, raw: Option<&RawScale>) -> Result<ScaleConfig, InputError> {
         let defaults = ScaleConfig::default();
-        let scale = match &raw.scale {
+        Ok(match raw {
             None => defaults,
             Some(s) => {
-                let translation = match &s.translation {
-                    None => defaults.translation,
-                    Some(v) => {
-                        self.spans.insert("scale.translation".into(), v.span());
-                        match v.get_ref() {
-                            toml::Value::String(a) if a == "auto" => Translation::Auto,
-                            toml::Value::Float(f) if f.is_finite() && *f > 0.0 => {
-                                Translation::Fixed(*f)
-                            }
-                            toml::Value::Integer(i) if *i > 0 => Translation::Fixed(*i as f64),
-                            other => {
-                                return Err(self.err(Some(v.span()), "scale.translation", format!("{other} is not allowed: give \"auto\" or a factor > 0 (lab metres per sea metre)")));
-                            }
-                        }
-                    }
-                };
+                let translation = self.translation(s, defaults.translation)?;
                 let margin = self.finite("scale.margin", &s.margin, defaults.margin)?;
                 if !(0.0..1.0).contains(&margin) {
                     return Err(self.err(
@@ -530,28 +605,39 @@ impl Builder<'_> {
                     rotation,
                 }
             }
-        };
-
-        let name = raw.name.unwrap_or_else(|| {
-            self.path
-                .file_stem()
-                .map_or("profile".into(), |s| s.to_string_lossy().into_owned())
-        });
-        let profile = Profile {
-            path: self.path.to_path_buf(),
-            text: self.text.to_owned(),
-            name,
-            model,
-            wind_speed_mps,
-            mount,
-            scale,
-            spans: std::mem::take(&mut self.spans),
-        };
-        // Model parameters are range-checked by the model itself; locate its verdict here so
-        // that a loaded profile is always one that plans.
-        wave::Components::plan(&profile.model).map_err(|e| profile.model_error(&e))?;
-        Ok(profile)
+        })
     }
+
+    /// `scale.translation`: "auto" or a fixed factor > 0 (lab metres per sea metre).
+    fn translation(
+        &mut self,
+        s: &RawScale,
+        default: Translation,
+    ) -> Result<Translation, InputError> {
+        Ok(match &s.translation {
+            None => default,
+            Some(v) => {
+                self.spans.insert("scale.translation".into(), v.span());
+                match v.get_ref() {
+                    toml::Value::String(a) if a == "auto" => Translation::Auto,
+                    toml::Value::Float(f) if f.is_finite() && *f > 0.0 => Translation::Fixed(*f),
+                    toml::Value::Integer(i) if *i > 0 => Translation::Fixed(*i as f64),
+                    other => {
+                        return Err(self.err(Some(v.span()), "scale.translation", format!("{other} is not allowed: give \"auto\" or a factor > 0 (lab metres per sea metre)")));
+                    }
+                }
+            }
+        })
+    }
+}
+
+/// What the `[sea]` table gives the model.
+struct Sea {
+    spectrum: Spectrum,
+    band: Band,
+    phases: PhaseMode,
+    /// The wind speed U the spectrum uses, m/s (None for JONSWAP).
+    wind_speed_mps: Option<f64>,
 }
 
 #[cfg(test)]
