@@ -152,58 +152,23 @@ impl Campaign {
     /// Validates campaign `text` (as if read from `path`; profile paths resolve against it).
     pub fn parse(path: &Path, text: &str) -> Result<Campaign, InputError> {
         let raw: RawCampaign = toml::from_str(text).map_err(|e| from_toml(path, text, &e))?;
-        let err = |span: Option<Range<usize>>, key: &str, msg: String| {
-            InputError::at(path, text, span, Some(key), msg)
-        };
+        let cx = Cx { path, text };
         let whole = Some(0..text.len().min(1));
-        let name = match &raw.name {
-            None => {
-                return Err(err(
-                    whole,
-                    "name",
-                    "is required: the campaign's name (a string)".into(),
-                ));
-            }
-            Some(n) if n.get_ref().trim().is_empty() => {
-                return Err(err(Some(n.span()), "name", "is empty".into()));
-            }
-            Some(n) => n.get_ref().clone(),
-        };
-        let transition_s = match &raw.transition_s {
-            None => {
-                return Err(err(
-                    whole,
-                    "transition_s",
-                    format!(
-                        "is required: the cross-fade between segments, 0 ..= {MAX_TRANSITION_S} s"
-                    ),
-                ));
-            }
-            Some(t) => {
-                let v = *t.get_ref();
-                if !(v.is_finite() && (0.0..=MAX_TRANSITION_S).contains(&v)) {
-                    return Err(err(
-                        Some(t.span()),
-                        "transition_s",
-                        format!("{v} is out of range: allowed 0 ..= {MAX_TRANSITION_S}"),
-                    ));
-                }
-                v
-            }
-        };
+        let name = cx.name(&raw, &whole)?;
+        let transition_s = cx.transition(&raw, &whole)?;
         let base_path = raw
             .base_profile
             .as_ref()
             .map(|b| (resolve(path, b.get_ref()), b.span()));
         let Some(raw_segments) = &raw.segment else {
-            return Err(err(
+            return Err(cx.err(
                 whole,
                 "segment",
                 "no [[segment]]: give at least one, with label, duration_s and either profile or wind_grade + speed_grade".into(),
             ));
         };
         if raw_segments.get_ref().is_empty() {
-            return Err(err(
+            return Err(cx.err(
                 Some(raw_segments.span()),
                 "segment",
                 "is empty: give at least one [[segment]]".into(),
@@ -212,176 +177,8 @@ impl Campaign {
         let mut base: Option<Profile> = None;
         let mut segments: Vec<Segment> = Vec::new();
         for (i, s) in raw_segments.get_ref().iter().enumerate() {
-            let n = i + 1;
-            let span = s.span();
-            let s = s.get_ref();
-            let key = |k: &str| format!("segment[{n}].{k}");
-            let label = match &s.label {
-                None => {
-                    return Err(err(
-                        Some(span),
-                        &key("label"),
-                        "is required: a unique, non-empty name".into(),
-                    ));
-                }
-                Some(l) if l.get_ref().trim().is_empty() => {
-                    return Err(err(Some(l.span()), &key("label"), "is empty".into()));
-                }
-                Some(l) => {
-                    if segments.iter().any(|o| o.label == *l.get_ref()) {
-                        return Err(err(
-                            Some(l.span()),
-                            &key("label"),
-                            format!(
-                                "{:?} is the label of an earlier segment: labels are unique",
-                                l.get_ref()
-                            ),
-                        ));
-                    }
-                    l.get_ref().clone()
-                }
-            };
-            let duration_s = match &s.duration_s {
-                None => {
-                    return Err(err(
-                        Some(span),
-                        &key("duration_s"),
-                        format!("is required (segment {label:?}): its length, s (> 0)"),
-                    ));
-                }
-                Some(d) => {
-                    let v = *d.get_ref();
-                    if !(v.is_finite() && v > 0.0) {
-                        return Err(err(
-                            Some(d.span()),
-                            &key("duration_s"),
-                            format!("{v} is out of range: allowed > 0"),
-                        ));
-                    }
-                    if i > 0 && v < transition_s {
-                        return Err(err(
-                            Some(d.span()),
-                            &key("duration_s"),
-                            format!(
-                                "{v} is shorter than transition_s = {transition_s}: the cross-fade into segment {label:?} must end within it (allowed >= {transition_s})"
-                            ),
-                        ));
-                    }
-                    v
-                }
-            };
-            let (profile, source) = match (&s.profile, &s.wind_grade, &s.speed_grade) {
-                (Some(p), None, None) => {
-                    let file = resolve(path, p.get_ref());
-                    let profile = Profile::load(&file).map_err(|mut e| {
-                        e.message = format!(
-                            "{} (the profile of segment {label:?}, {}:{})",
-                            e.message,
-                            path.display(),
-                            crate::input::line_col(text, p.span().start).0
-                        );
-                        e
-                    })?;
-                    (profile, SegmentSource::File(file))
-                }
-                (None, Some(w), Some(sg)) => {
-                    let (wind_grade, speed_grade) = (*w.get_ref(), *sg.get_ref());
-                    if !(1..=12).contains(&wind_grade) {
-                        return Err(err(
-                            Some(w.span()),
-                            &key("wind_grade"),
-                            format!("{wind_grade} is out of range: allowed 1..=12"),
-                        ));
-                    }
-                    if !(1..=5).contains(&speed_grade) {
-                        return Err(err(
-                            Some(sg.span()),
-                            &key("speed_grade"),
-                            format!("{speed_grade} is out of range: allowed 1..=5"),
-                        ));
-                    }
-                    let Some((base_file, base_span)) = &base_path else {
-                        return Err(err(
-                            Some(w.span()),
-                            &key("wind_grade"),
-                            "grades need a top-level base_profile (the profile whose wind and ship speed they replace)".into(),
-                        ));
-                    };
-                    if base.is_none() {
-                        base = Some(Profile::load(base_file).map_err(|mut e| {
-                            e.message = format!(
-                                "{} (the base_profile of {}:{})",
-                                e.message,
-                                path.display(),
-                                crate::input::line_col(text, base_span.start).0
-                            );
-                            e
-                        })?);
-                    }
-                    let b = base.as_ref().ok_or_else(|| {
-                        err(
-                            Some(base_span.clone()),
-                            "base_profile",
-                            "cannot be loaded".into(),
-                        )
-                    })?;
-                    let profile = grade_profile(b, wind_grade, speed_grade).map_err(|e| {
-                        err(
-                            Some(w.span()),
-                            &key("wind_grade"),
-                            format!(
-                                "segment {label:?}: the base profile {} with wind grade {wind_grade} and speed grade {speed_grade} is not valid: {}",
-                                b.path.display(),
-                                e.message
-                            ),
-                        )
-                    })?;
-                    (
-                        profile,
-                        SegmentSource::Grades {
-                            wind_grade,
-                            speed_grade,
-                        },
-                    )
-                }
-                (None, Some(w), None) => {
-                    return Err(err(
-                        Some(w.span()),
-                        &key("speed_grade"),
-                        "is required with wind_grade (1..=5)".into(),
-                    ));
-                }
-                (None, None, Some(sg)) => {
-                    return Err(err(
-                        Some(sg.span()),
-                        &key("wind_grade"),
-                        "is required with speed_grade (1..=12)".into(),
-                    ));
-                }
-                (Some(p), _, _) => {
-                    return Err(err(
-                        Some(p.span()),
-                        &key("profile"),
-                        "give either profile or wind_grade + speed_grade, not both".into(),
-                    ));
-                }
-                (None, None, None) => {
-                    return Err(err(
-                        Some(span),
-                        &key("profile"),
-                        format!(
-                            "segment {label:?} needs a profile (a path) or wind_grade (1..=12) + speed_grade (1..=5)"
-                        ),
-                    ));
-                }
-            };
-            segments.push(Segment {
-                label,
-                duration_s,
-                profile,
-                source,
-                span,
-            });
+            let segment = cx.segment(i, s, transition_s, &segments, &base_path, &mut base)?;
+            segments.push(segment);
         }
         Ok(Campaign {
             path: path.to_path_buf(),
@@ -489,6 +286,308 @@ impl Campaign {
             start = end;
         }
         None
+    }
+}
+
+/// The campaign file being parsed: where its errors point.
+struct Cx<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+/// The base profile's resolved path and the span of its `base_profile` value.
+type BasePath = Option<(PathBuf, Range<usize>)>;
+
+/// `segment[N].k`, N from 1.
+fn segment_key(n: usize, k: &str) -> String {
+    format!("segment[{n}].{k}")
+}
+
+impl Cx<'_> {
+    fn err(&self, span: Option<Range<usize>>, key: &str, msg: String) -> InputError {
+        InputError::at(self.path, self.text, span, Some(key), msg)
+    }
+
+    /// `name`: required, non-empty.
+    fn name(&self, raw: &RawCampaign, whole: &Option<Range<usize>>) -> Result<String, InputError> {
+        Ok(match &raw.name {
+            None => {
+                return Err(self.err(
+                    whole.clone(),
+                    "name",
+                    "is required: the campaign's name (a string)".into(),
+                ));
+            }
+            Some(n) if n.get_ref().trim().is_empty() => {
+                return Err(self.err(Some(n.span()), "name", "is empty".into()));
+            }
+            Some(n) => n.get_ref().clone(),
+        })
+    }
+
+    /// `transition_s`: required, 0 ..= `MAX_TRANSITION_S`, s.
+    fn transition(
+        &self,
+        raw: &RawCampaign,
+        whole: &Option<Range<usize>>,
+    ) -> Result<f64, InputError> {
+        Ok(match &raw.transition_s {
+            None => {
+                return Err(self.err(
+                    whole.clone(),
+                    "transition_s",
+                    format!(
+                        "is required: the cross-fade between segments, 0 ..= {MAX_TRANSITION_S} s"
+                    ),
+                ));
+            }
+            Some(t) => {
+                let v = *t.get_ref();
+                if !(v.is_finite() && (0.0..=MAX_TRANSITION_S).contains(&v)) {
+                    return Err(self.err(
+                        Some(t.span()),
+                        "transition_s",
+                        format!("{v} is out of range: allowed 0 ..= {MAX_TRANSITION_S}"),
+                    ));
+                }
+                v
+            }
+        })
+    }
+
+    /// Segment `i` (from 0): its label, duration and profile (`base` is loaded on first use).
+    fn segment(
+        &self,
+        i: usize,
+        s: &Spanned<RawSegment>,
+        transition_s: f64,
+        segments: &[Segment],
+        base_path: &BasePath,
+        base: &mut Option<Profile>,
+    ) -> Result<Segment, InputError> {
+        let n = i + 1;
+        let span = s.span();
+        let s = s.get_ref();
+        let label = self.label(n, s, &span, segments)?;
+        let duration_s = self.duration(i, s, &span, transition_s, &label)?;
+        let (profile, source) = self.source(n, s, &span, &label, base_path, base)?;
+        Ok(Segment {
+            label,
+            duration_s,
+            profile,
+            source,
+            span,
+        })
+    }
+
+    /// `segment[N].label`: required, non-empty, unique among `segments` (the earlier ones).
+    fn label(
+        &self,
+        n: usize,
+        s: &RawSegment,
+        span: &Range<usize>,
+        segments: &[Segment],
+    ) -> Result<String, InputError> {
+        let key = |k: &str| segment_key(n, k);
+        Ok(match &s.label {
+            None => {
+                return Err(self.err(
+                    Some(span.clone()),
+                    &key("label"),
+                    "is required: a unique, non-empty name".into(),
+                ));
+            }
+            Some(l) if l.get_ref().trim().is_empty() => {
+                return Err(self.err(Some(l.span()), &key("label"), "is empty".into()));
+            }
+            Some(l) => {
+                if segments.iter().any(|o| o.label == *l.get_ref()) {
+                    return Err(self.err(
+                        Some(l.span()),
+                        &key("label"),
+                        format!(
+                            "{:?} is the label of an earlier segment: labels are unique",
+                            l.get_ref()
+                        ),
+                    ));
+                }
+                l.get_ref().clone()
+            }
+        })
+    }
+
+    /// `segment[N].duration_s`: required, > 0, s; >= `transition_s` after the first segment.
+    fn duration(
+        &self,
+        i: usize,
+        s: &RawSegment,
+        span: &Range<usize>,
+        transition_s: f64,
+        label: &str,
+    ) -> Result<f64, InputError> {
+        let key = |k: &str| segment_key(i + 1, k);
+        Ok(match &s.duration_s {
+            None => {
+                return Err(self.err(
+                    Some(span.clone()),
+                    &key("duration_s"),
+                    format!("is required (segment {label:?}): its length, s (> 0)"),
+                ));
+            }
+            Some(d) => {
+                let v = *d.get_ref();
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(self.err(
+                        Some(d.span()),
+                        &key("duration_s"),
+                        format!("{v} is out of range: allowed > 0"),
+                    ));
+                }
+                if i > 0 && v < transition_s {
+                    return Err(self.err(
+                        Some(d.span()),
+                        &key("duration_s"),
+                        format!(
+                            "{v} is shorter than transition_s = {transition_s}: the cross-fade into segment {label:?} must end within it (allowed >= {transition_s})"
+                        ),
+                    ));
+                }
+                v
+            }
+        })
+    }
+
+    /// The segment's profile: its `profile` file, or the base profile with its grades.
+    fn source(
+        &self,
+        n: usize,
+        s: &RawSegment,
+        span: &Range<usize>,
+        label: &str,
+        base_path: &BasePath,
+        base: &mut Option<Profile>,
+    ) -> Result<(Profile, SegmentSource), InputError> {
+        let (path, text) = (self.path, self.text);
+        let key = |k: &str| segment_key(n, k);
+        Ok(match (&s.profile, &s.wind_grade, &s.speed_grade) {
+            (Some(p), None, None) => {
+                let file = resolve(path, p.get_ref());
+                let profile = Profile::load(&file).map_err(|mut e| {
+                    e.message = format!(
+                        "{} (the profile of segment {label:?}, {}:{})",
+                        e.message,
+                        path.display(),
+                        crate::input::line_col(text, p.span().start).0
+                    );
+                    e
+                })?;
+                (profile, SegmentSource::File(file))
+            }
+            (None, Some(w), Some(sg)) => self.graded(n, w, sg, label, base_path, base)?,
+            (None, Some(w), None) => {
+                return Err(self.err(
+                    Some(w.span()),
+                    &key("speed_grade"),
+                    "is required with wind_grade (1..=5)".into(),
+                ));
+            }
+            (None, None, Some(sg)) => {
+                return Err(self.err(
+                    Some(sg.span()),
+                    &key("wind_grade"),
+                    "is required with speed_grade (1..=12)".into(),
+                ));
+            }
+            (Some(p), _, _) => {
+                return Err(self.err(
+                    Some(p.span()),
+                    &key("profile"),
+                    "give either profile or wind_grade + speed_grade, not both".into(),
+                ));
+            }
+            (None, None, None) => {
+                return Err(self.err(
+                    Some(span.clone()),
+                    &key("profile"),
+                    format!(
+                        "segment {label:?} needs a profile (a path) or wind_grade (1..=12) + speed_grade (1..=5)"
+                    ),
+                ));
+            }
+        })
+    }
+
+    /// A segment given by grades: the base profile (loaded into `base` on first use) with
+    /// `wind_grade` `w` and `speed_grade` `sg`.
+    fn graded(
+        &self,
+        n: usize,
+        w: &Spanned<i64>,
+        sg: &Spanned<i64>,
+        label: &str,
+        base_path: &BasePath,
+        base: &mut Option<Profile>,
+    ) -> Result<(Profile, SegmentSource), InputError> {
+        let (path, text) = (self.path, self.text);
+        let key = |k: &str| segment_key(n, k);
+        let (wind_grade, speed_grade) = (*w.get_ref(), *sg.get_ref());
+        if !(1..=12).contains(&wind_grade) {
+            return Err(self.err(
+                Some(w.span()),
+                &key("wind_grade"),
+                format!("{wind_grade} is out of range: allowed 1..=12"),
+            ));
+        }
+        if !(1..=5).contains(&speed_grade) {
+            return Err(self.err(
+                Some(sg.span()),
+                &key("speed_grade"),
+                format!("{speed_grade} is out of range: allowed 1..=5"),
+            ));
+        }
+        let Some((base_file, base_span)) = base_path else {
+            return Err(self.err(
+                Some(w.span()),
+                &key("wind_grade"),
+                "grades need a top-level base_profile (the profile whose wind and ship speed they replace)".into(),
+            ));
+        };
+        if base.is_none() {
+            *base = Some(Profile::load(base_file).map_err(|mut e| {
+                e.message = format!(
+                    "{} (the base_profile of {}:{})",
+                    e.message,
+                    path.display(),
+                    crate::input::line_col(text, base_span.start).0
+                );
+                e
+            })?);
+        }
+        let b = base.as_ref().ok_or_else(|| {
+            self.err(
+                Some(base_span.clone()),
+                "base_profile",
+                "cannot be loaded".into(),
+            )
+        })?;
+        let profile = grade_profile(b, wind_grade, speed_grade).map_err(|e| {
+            self.err(
+                Some(w.span()),
+                &key("wind_grade"),
+                format!(
+                    "segment {label:?}: the base profile {} with wind grade {wind_grade} and speed grade {speed_grade} is not valid: {}",
+                    b.path.display(),
+                    e.message
+                ),
+            )
+        })?;
+        Ok((
+            profile,
+            SegmentSource::Grades {
+                wind_grade,
+                speed_grade,
+            },
+        ))
     }
 }
 
