@@ -370,13 +370,7 @@ impl Source {
             path: self.path.clone(),
             why,
         };
-        let limit = usize::try_from(self.len).unwrap_or(usize::MAX);
-        let mut reader = LinearReader::new_with_options(
-            LinearReaderOptions::default()
-                .with_skip_end_magic(true)
-                .with_emit_chunks(true)
-                .with_record_length_limit(limit),
-        );
+        let mut reader = self.reader();
         let mut input = BufReader::with_capacity(1 << 16, &self.file);
         let mut writer: Option<mcap::Writer<BufWriter<File>>> = None;
         let mut out = Some(out);
@@ -425,52 +419,43 @@ impl Source {
                     return Err(not_mcap("its first record is not a header".into()));
                 };
                 let file = out.take().ok_or_else(|| not_mcap("two headers".into()))?;
-                writer = Some(
-                    mcap::WriteOptions::new()
-                        .profile(h.profile.clone())
-                        .library(h.library.clone())
-                        .compression(Some(mcap::Compression::Zstd))
-                        .create(BufWriter::new(file))
-                        .map_err(write_err(out_path))?,
-                );
+                writer = Some(start_writer(h, file, out_path)?);
                 tally.good_end += record_len;
                 continue;
             }
             let Some(w) = writer.as_mut() else {
                 break;
             };
-            match record {
-                Record::Chunk { header, data } => {
-                    // A chunk counts only if all of it decodes.
-                    let inner: Result<Vec<Record<'static>>, _> =
-                        mcap::read::ChunkReader::new(header, &data)
-                            .and_then(|r| r.map(|x| x.map(Record::into_owned)).collect());
-                    match inner {
-                        Ok(records) => {
-                            for r in records {
-                                copy_record(w, r, &mut tally).map_err(write_err(out_path))?;
-                            }
-                            tally.chunks += 1;
-                        }
-                        Err(e) => {
-                            tally.stopped = Some(format!(
-                                "the chunk at byte {} does not decode: {e}",
-                                tally.good_end
-                            ));
-                            break;
-                        }
-                    }
-                }
-                Record::Footer(_) => {
-                    tally.footer = true;
-                }
-                other => copy_record(w, other, &mut tally).map_err(write_err(out_path))?,
+            if !copy_body(w, record, &mut tally, out_path)? {
+                break;
             }
             tally.good_end += record_len;
         }
-        let Some(mut w) = writer else {
+        let Some(w) = writer else {
             return Err(not_mcap("it holds no header record".into()));
         };
+        self.finish(w, &tally, out_path)?;
+        Ok(tally)
+    }
+
+    /// A reader of the source's records, chunks as records, no end magic needed.
+    fn reader(&self) -> LinearReader {
+        let limit = usize::try_from(self.len).unwrap_or(usize::MAX);
+        LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_end_magic(true)
+                .with_emit_chunks(true)
+                .with_record_length_limit(limit),
+        )
+    }
+
+    /// Adds the `recovered` metadata record, finishes the new file and syncs it.
+    fn finish(
+        &self,
+        mut w: mcap::Writer<BufWriter<File>>,
+        tally: &Tally,
+        out_path: &Path,
+    ) -> Result<(), RecoverError> {
         let source_name = self
             .path
             .file_name()
@@ -497,8 +482,60 @@ impl Source {
             .into_inner()
             .map_err(|e| io_write_err(out_path)(e.into_error()))?;
         file.sync_all().map_err(io_write_err(out_path))?;
-        Ok(tally)
+        Ok(())
     }
+}
+
+/// The new file's writer, with the source header's profile and library.
+fn start_writer(
+    h: &mcap::records::Header,
+    file: File,
+    out_path: &Path,
+) -> Result<mcap::Writer<BufWriter<File>>, RecoverError> {
+    mcap::WriteOptions::new()
+        .profile(h.profile.clone())
+        .library(h.library.clone())
+        .compression(Some(mcap::Compression::Zstd))
+        .create(BufWriter::new(file))
+        .map_err(write_err(out_path))
+}
+
+/// Copies one record after the header (a chunk's records, if all of it decodes); false: stop
+/// here (`tally.stopped` says why).
+fn copy_body(
+    w: &mut mcap::Writer<BufWriter<File>>,
+    record: Record<'static>,
+    tally: &mut Tally,
+    out_path: &Path,
+) -> Result<bool, RecoverError> {
+    match record {
+        Record::Chunk { header, data } => {
+            // A chunk counts only if all of it decodes.
+            let inner: Result<Vec<Record<'static>>, _> =
+                mcap::read::ChunkReader::new(header, &data)
+                    .and_then(|r| r.map(|x| x.map(Record::into_owned)).collect());
+            match inner {
+                Ok(records) => {
+                    for r in records {
+                        copy_record(w, r, tally).map_err(write_err(out_path))?;
+                    }
+                    tally.chunks += 1;
+                }
+                Err(e) => {
+                    tally.stopped = Some(format!(
+                        "the chunk at byte {} does not decode: {e}",
+                        tally.good_end
+                    ));
+                    return Ok(false);
+                }
+            }
+        }
+        Record::Footer(_) => {
+            tally.footer = true;
+        }
+        other => copy_record(w, other, tally).map_err(write_err(out_path))?,
+    }
+    Ok(true)
 }
 
 /// Copies one record of the source's data section; summary-section and index records are left

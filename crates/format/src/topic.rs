@@ -121,139 +121,15 @@ impl Topic {
         match self {
             Topic::ShipMotion => ship_motion_schema(),
             Topic::TerminalMotion => terminal_motion_schema(),
-            Topic::PlatformTarget => platform_schema(
-                self,
-                "Axis targets after the ramp (SI), the ramp factor and the lifecycle phase",
-                "target",
-                &[
-                    (
-                        "position",
-                        num("target position, m (level, lift) or rad (swing, rotary)"),
-                    ),
-                    ("velocity", num("target velocity, m/s or rad/s")),
-                ],
-                vec![
-                    ("ramp", bounded_num("ramp factor", 0.0, 1.0)),
-                    (
-                        "phase",
-                        json!({"type": "string", "enum": PHASES.map(Phase::name), "description": "lifecycle phase"}),
-                    ),
-                ],
-            ),
-            Topic::PlatformCommand => platform_schema(
-                self,
-                "Axis commands the planner sent",
-                "command",
-                &[
-                    ("usteps", int("commanded absolute position, microsteps")),
-                    ("position", num("commanded position, m or rad")),
-                    (
-                        "step_rate_usteps_per_s",
-                        uint(
-                            "commanded step rate, microsteps/s",
-                            Some(u64::from(u32::MAX)),
-                        ),
-                    ),
-                    (
-                        "limiting",
-                        json!({"type": "integer", "enum": [0, 1], "description": "1: a planner limit (travel, speed or acceleration) shaped the command"}),
-                    ),
-                ],
-                Vec::new(),
-            ),
-            Topic::PlatformFeedback => platform_schema(
-                self,
-                "Positions the controllers reported with their acks",
-                "feedback",
-                &[
-                    ("usteps", int("reported position, microsteps")),
-                    ("position", num("reported position, m or rad")),
-                    (
-                        "status",
-                        uint("status flags (docs/protocol.md)", Some(u64::from(u8::MAX))),
-                    ),
-                ],
-                Vec::new(),
-            ),
-            Topic::Tick => schema_root(
-                self.schema_name(),
-                "Tick timing",
-                vec![
-                    ("tick", uint("tick number since the start of the run", None)),
-                    (
-                        "deadline_ns",
-                        uint("scheduled time of the tick since the start, ns", None),
-                    ),
-                    ("wake_jitter_ns", int("wake-up time minus deadline, ns")),
-                    (
-                        "compute_ns",
-                        uint("time from wake-up to the end of the tick's work, ns", None),
-                    ),
-                    ("missed_ticks", uint("ticks skipped so far", None)),
-                    (
-                        "skipped_before",
-                        uint("ticks skipped just before this one", None),
-                    ),
-                ],
-            ),
+            Topic::PlatformTarget => platform_target_schema(self),
+            Topic::PlatformCommand => platform_command_schema(self),
+            Topic::PlatformFeedback => platform_feedback_schema(self),
+            Topic::Tick => tick_schema(self),
             Topic::Events => foxglove_log_schema(),
             Topic::Tf => foxglove_frame_transform_schema(),
             Topic::Scene => scene_update_schema(),
-            Topic::TerminalLink => schema_root(
-                self.schema_name(),
-                "The terminal's link status, one record per status line as it arrived, or unknown at the start and after a silence past the bound",
-                vec![
-                    (
-                        "state",
-                        json!({"type": "string", "enum": LinkState::ALL.map(LinkState::name), "description": "up or down as the terminal said; unknown: no word from it"}),
-                    ),
-                    (
-                        "arrival_unix_ns",
-                        uint(
-                            "when the line arrived (unknown: when the silence passed the bound), Unix time, ns",
-                            None,
-                        ),
-                    ),
-                    (
-                        "terminal_t_s",
-                        nullable_num("the terminal's own time stamp, s (null: not given)"),
-                    ),
-                    (
-                        "rssi_dbm",
-                        nullable_num("received power, dBm (null: not given)"),
-                    ),
-                    (
-                        "ber",
-                        json!({"type": ["number", "null"], "minimum": 0, "maximum": 1, "description": "bit error ratio (null: not given)"}),
-                    ),
-                    (
-                        "pointing_error_urad",
-                        json!({"type": ["number", "null"], "minimum": 0, "description": "pointing error, microradians (null: not given)"}),
-                    ),
-                ],
-            ),
-            Topic::CampaignSegment => schema_root(
-                self.schema_name(),
-                "A campaign segment starts or ends",
-                vec![
-                    ("campaign", string("the campaign's name")),
-                    (
-                        "number",
-                        json!({"type": "integer", "minimum": 1, "description": "the segment's number in the campaign, from 1"}),
-                    ),
-                    ("label", string("the segment's label")),
-                    (
-                        "event",
-                        json!({"type": "string", "enum": SEGMENT_EVENTS, "description": "start or end"}),
-                    ),
-                    (
-                        "sea_t_s",
-                        num("campaign time of the event, s (sea time, 0 when the ramp-in starts)"),
-                    ),
-                    ("duration_s", num("the segment's length, s")),
-                    ("profile", string("the segment's profile name")),
-                ],
-            ),
+            Topic::TerminalLink => terminal_link_schema(self),
+            Topic::CampaignSegment => campaign_segment_schema(self),
             Topic::ControllerAStatus | Topic::ControllerBStatus => controller_status_schema(),
         }
     }
@@ -262,6 +138,160 @@ impl Topic {
     pub fn schema_bytes(self) -> Vec<u8> {
         self.schema().to_string().into_bytes()
     }
+}
+
+/// [`Topic::PlatformTarget`]'s schema (`topic` is it).
+fn platform_target_schema(topic: Topic) -> Value {
+    platform_schema(
+        topic,
+        "Axis targets after the ramp (SI), the ramp factor and the lifecycle phase",
+        "target",
+        &[
+            (
+                "position",
+                num("target position, m (level, lift) or rad (swing, rotary)"),
+            ),
+            ("velocity", num("target velocity, m/s or rad/s")),
+        ],
+        vec![
+            ("ramp", bounded_num("ramp factor", 0.0, 1.0)),
+            (
+                "phase",
+                json!({"type": "string", "enum": PHASES.map(Phase::name), "description": "lifecycle phase"}),
+            ),
+        ],
+    )
+}
+
+/// [`Topic::PlatformCommand`]'s schema (`topic` is it).
+fn platform_command_schema(topic: Topic) -> Value {
+    platform_schema(
+        topic,
+        "Axis commands the planner sent",
+        "command",
+        &[
+            ("usteps", int("commanded absolute position, microsteps")),
+            ("position", num("commanded position, m or rad")),
+            (
+                "step_rate_usteps_per_s",
+                uint(
+                    "commanded step rate, microsteps/s",
+                    Some(u64::from(u32::MAX)),
+                ),
+            ),
+            (
+                "limiting",
+                json!({"type": "integer", "enum": [0, 1], "description": "1: a planner limit (travel, speed or acceleration) shaped the command"}),
+            ),
+        ],
+        Vec::new(),
+    )
+}
+
+/// [`Topic::PlatformFeedback`]'s schema (`topic` is it).
+fn platform_feedback_schema(topic: Topic) -> Value {
+    platform_schema(
+        topic,
+        "Positions the controllers reported with their acks",
+        "feedback",
+        &[
+            ("usteps", int("reported position, microsteps")),
+            ("position", num("reported position, m or rad")),
+            (
+                "status",
+                uint("status flags (docs/protocol.md)", Some(u64::from(u8::MAX))),
+            ),
+        ],
+        Vec::new(),
+    )
+}
+
+/// [`Topic::Tick`]'s schema (`topic` is it).
+fn tick_schema(topic: Topic) -> Value {
+    schema_root(
+        topic.schema_name(),
+        "Tick timing",
+        vec![
+            ("tick", uint("tick number since the start of the run", None)),
+            (
+                "deadline_ns",
+                uint("scheduled time of the tick since the start, ns", None),
+            ),
+            ("wake_jitter_ns", int("wake-up time minus deadline, ns")),
+            (
+                "compute_ns",
+                uint("time from wake-up to the end of the tick's work, ns", None),
+            ),
+            ("missed_ticks", uint("ticks skipped so far", None)),
+            (
+                "skipped_before",
+                uint("ticks skipped just before this one", None),
+            ),
+        ],
+    )
+}
+
+/// [`Topic::TerminalLink`]'s schema (`topic` is it).
+fn terminal_link_schema(topic: Topic) -> Value {
+    schema_root(
+        topic.schema_name(),
+        "The terminal's link status, one record per status line as it arrived, or unknown at the start and after a silence past the bound",
+        vec![
+            (
+                "state",
+                json!({"type": "string", "enum": LinkState::ALL.map(LinkState::name), "description": "up or down as the terminal said; unknown: no word from it"}),
+            ),
+            (
+                "arrival_unix_ns",
+                uint(
+                    "when the line arrived (unknown: when the silence passed the bound), Unix time, ns",
+                    None,
+                ),
+            ),
+            (
+                "terminal_t_s",
+                nullable_num("the terminal's own time stamp, s (null: not given)"),
+            ),
+            (
+                "rssi_dbm",
+                nullable_num("received power, dBm (null: not given)"),
+            ),
+            (
+                "ber",
+                json!({"type": ["number", "null"], "minimum": 0, "maximum": 1, "description": "bit error ratio (null: not given)"}),
+            ),
+            (
+                "pointing_error_urad",
+                json!({"type": ["number", "null"], "minimum": 0, "description": "pointing error, microradians (null: not given)"}),
+            ),
+        ],
+    )
+}
+
+/// [`Topic::CampaignSegment`]'s schema (`topic` is it).
+fn campaign_segment_schema(topic: Topic) -> Value {
+    schema_root(
+        topic.schema_name(),
+        "A campaign segment starts or ends",
+        vec![
+            ("campaign", string("the campaign's name")),
+            (
+                "number",
+                json!({"type": "integer", "minimum": 1, "description": "the segment's number in the campaign, from 1"}),
+            ),
+            ("label", string("the segment's label")),
+            (
+                "event",
+                json!({"type": "string", "enum": SEGMENT_EVENTS, "description": "start or end"}),
+            ),
+            (
+                "sea_t_s",
+                num("campaign time of the event, s (sea time, 0 when the ramp-in starts)"),
+            ),
+            ("duration_s", num("the segment's length, s")),
+            ("profile", string("the segment's profile name")),
+        ],
+    )
 }
 
 impl fmt::Display for Topic {
@@ -363,7 +393,47 @@ fn nullable_uint(description: &str) -> Value {
 }
 
 fn controller_status_schema() -> Value {
-    let axis = with(
+    let axis = controller_axis_schema();
+    let mut properties = vec![
+        ("driver", string("the controller's driver (grbl)")),
+        (
+            "report",
+            json!({"type": "integer", "minimum": 1, "description": "reports parsed on this link so far, this one included (a gap: a report superseded within one tick)"}),
+        ),
+        (
+            "t_s",
+            num(
+                "clock time the report describes (when its poll was sent), s, on the time base of /tick's deadline_ns",
+            ),
+        ),
+        (
+            "state",
+            string("the controller's state as it names it (Idle, Run, Jog, Hold, Alarm, ...)"),
+        ),
+        (
+            "planner_blocks_free",
+            nullable_uint("free planner blocks (GRBL Bf, of 15; null: not reported)"),
+        ),
+        (
+            "rx_bytes_free",
+            nullable_uint("free bytes of the receive buffer (GRBL Bf, of 128; null: not reported)"),
+        ),
+    ];
+    properties.extend(controller_stream_properties());
+    properties.push((
+        "axes",
+        json!({"type": "array", "items": axis, "minItems": 2, "maxItems": 2, "description": "the controller's two axes in slot order"}),
+    ));
+    schema_root(
+        "platformd.ControllerStatus",
+        "One status report of a polled controller (GRBL `?`) with the lag and following error the driver derived from it",
+        properties,
+    )
+}
+
+/// One axis of a controller status report.
+fn controller_axis_schema() -> Value {
+    with(
         object(vec![
             (
                 "axis",
@@ -389,93 +459,62 @@ fn controller_status_schema() -> Value {
             ),
         ]),
         &[("description", "one axis of the controller, in slot order")],
-    );
-    schema_root(
-        "platformd.ControllerStatus",
-        "One status report of a polled controller (GRBL `?`) with the lag and following error the driver derived from it",
-        vec![
-            ("driver", string("the controller's driver (grbl)")),
-            (
-                "report",
-                json!({"type": "integer", "minimum": 1, "description": "reports parsed on this link so far, this one included (a gap: a report superseded within one tick)"}),
-            ),
-            (
-                "t_s",
-                num(
-                    "clock time the report describes (when its poll was sent), s, on the time base of /tick's deadline_ns",
-                ),
-            ),
-            (
-                "state",
-                string("the controller's state as it names it (Idle, Run, Jog, Hold, Alarm, ...)"),
-            ),
-            (
-                "planner_blocks_free",
-                nullable_uint("free planner blocks (GRBL Bf, of 15; null: not reported)"),
-            ),
-            (
-                "rx_bytes_free",
-                nullable_uint(
-                    "free bytes of the receive buffer (GRBL Bf, of 128; null: not reported)",
-                ),
-            ),
-            (
-                "in_flight_bytes",
-                uint("bytes sent and not yet answered (character counting)", None),
-            ),
-            (
-                "feed_per_min",
-                nullable_num("the controller's feed, mm/min or deg/min (null: not reported)"),
-            ),
-            (
-                "lag_s",
-                nullable_num("smoothed lag estimate after this report, s (null: not yet measured)"),
-            ),
-            (
-                "lag_raw_s",
-                nullable_num(
-                    "this report's own lag, s (null: the stream moved too little to tell)",
-                ),
-            ),
-            (
-                "feed_scale",
-                num("feed scale of the lag controller after this report (1: as planned)"),
-            ),
-            (
-                "reports_unparsed",
-                uint(
-                    "status reports on this link that did not parse, so far",
-                    None,
-                ),
-            ),
-            (
-                "errors",
-                uint(
-                    "error:N answers on this link so far, but for the error:8 of dry restarts",
-                    None,
-                ),
-            ),
-            (
-                "segments_skipped",
-                uint(
-                    "segments left out so far because the receive buffer was full",
-                    None,
-                ),
-            ),
-            (
-                "dry_restarts",
-                uint(
-                    "times so far GRBL ran its queued jog as a cycle after its planner ran dry \
-                     (error:8 to the next segment) and the stream was held until it was idle",
-                    None,
-                ),
-            ),
-            (
-                "axes",
-                json!({"type": "array", "items": axis, "minItems": 2, "maxItems": 2, "description": "the controller's two axes in slot order"}),
-            ),
-        ],
     )
+}
+
+/// The status report's streaming, lag and error counters.
+fn controller_stream_properties() -> Vec<(&'static str, Value)> {
+    vec![
+        (
+            "in_flight_bytes",
+            uint("bytes sent and not yet answered (character counting)", None),
+        ),
+        (
+            "feed_per_min",
+            nullable_num("the controller's feed, mm/min or deg/min (null: not reported)"),
+        ),
+        (
+            "lag_s",
+            nullable_num("smoothed lag estimate after this report, s (null: not yet measured)"),
+        ),
+        (
+            "lag_raw_s",
+            nullable_num("this report's own lag, s (null: the stream moved too little to tell)"),
+        ),
+        (
+            "feed_scale",
+            num("feed scale of the lag controller after this report (1: as planned)"),
+        ),
+        (
+            "reports_unparsed",
+            uint(
+                "status reports on this link that did not parse, so far",
+                None,
+            ),
+        ),
+        (
+            "errors",
+            uint(
+                "error:N answers on this link so far, but for the error:8 of dry restarts",
+                None,
+            ),
+        ),
+        (
+            "segments_skipped",
+            uint(
+                "segments left out so far because the receive buffer was full",
+                None,
+            ),
+        ),
+        (
+            "dry_restarts",
+            uint(
+                "times so far GRBL ran its queued jog as a cycle after its planner ran dry \
+                 (error:8 to the next segment) and the stream was held until it was idle",
+                None,
+            ),
+        ),
+    ]
 }
 
 fn six(description: &str) -> Value {
