@@ -26,20 +26,20 @@
 
 use crate::ReportOptions;
 use crate::amplitude::AmplitudeEstimate;
-use crate::plot::{Bars, Chart, Line, render};
 use crate::{OfflineError, Result};
+use format::ControllerStatusMsg;
 use format::Phase;
 use format::axes::{AxisId, AxisKind, ControllerId};
-use format::{ControllerStatusMsg, Level, RunMetadata};
 use rustfft::FftPlanner;
 use rustfft::num_complex::Complex64;
-use serde_json::Value;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
-use wave::Dof;
 
 pub use crate::run_log::{Event, RunLog, TickRow, read_log};
+
+mod markdown;
+mod plots;
 
 /// Stretches of the run phase that the average amplitude's spread is taken over.
 pub const AMPLITUDE_GROUPS: usize = 8;
@@ -427,6 +427,31 @@ fn verdict(worst: Option<(f64, f64, usize)>) -> String {
     format!("{head} ({judged}, at two standard errors)")
 }
 
+/// What the report's sections share: the log, where they write, its time base and its ticks
+/// aligned with their feedback.
+struct Report<'a> {
+    log: &'a RunLog,
+    /// The directory the report is written into.
+    out: &'a Path,
+    /// Log time of the log's start, ns.
+    start: u64,
+    /// Tick rate, Hz.
+    rate: f64,
+    /// Every tick's target and command with the next tick's feedback ([`aligned`]).
+    full: &'a [Aligned<'a>],
+    /// Those of them in the `run` phase.
+    run: Vec<&'a Aligned<'a>>,
+    /// Under --fast the ticks run back to back on simulated time: no deadline, no wake-up.
+    simulated_time: bool,
+}
+
+impl Report<'_> {
+    /// Time of tick `t` since the log's start, s.
+    fn t_of(&self, t: &TickRow) -> f64 {
+        (t.log_ns.saturating_sub(self.start)) as f64 * 1e-9
+    }
+}
+
 /// Writes the report of `log` (read from `source`) into `out`; returns report.md's text.
 pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
     std::fs::create_dir_all(out).map_err(OfflineError::write(out))?;
@@ -446,471 +471,35 @@ pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
     let simulated_time = log
         .run_metadata()
         .is_some_and(|m| m.mode == SIMULATED_TIME_MODE);
-
-    // Per-axis time series.
-    for axis in AxisId::ALL {
-        let (i, name) = (axis.index(), axis.name());
-        let (unit, k) = axis.kind().display();
-        let si = si_unit(axis);
-        let mut csv = format!(
-            "t_s,phase,target_{si},command_{si},feedback_{si},target_minus_command_{si},command_minus_feedback_{si}\n"
-        );
-        let mut series: [Vec<(f64, f64)>; 5] = Default::default();
-        for (t, a, b, c) in &full {
-            let ts = t_of(t);
-            let _ = writeln!(
-                csv,
-                "{ts},{},{},{},{},{:e},{:e}",
-                t.phase.map(Phase::name).unwrap_or_default(),
-                a[i],
-                b[i],
-                c[i],
-                a[i] - b[i],
-                b[i] - c[i]
-            );
-            series[0].push((ts, a[i] * k));
-            series[1].push((ts, b[i] * k));
-            series[2].push((ts, c[i] * k));
-            series[3].push((ts, (a[i] - b[i]) * k));
-            series[4].push((ts, (b[i] - c[i]) * k));
-        }
-        write_file(&out.join(format!("axis_{name}.csv")), &csv)?;
-        let [s0, s1, s2, s3, s4] = series;
-        let top = Chart {
-            title: format!("{name} axis: target, command and feedback"),
-            x_label: "time since start (s)".into(),
-            y_label: format!("{name} position ({unit})"),
-            lines: vec![
-                Line::new("target (model)", s0, 0),
-                Line::new("command (planner)", s1, 1).dashed(),
-                Line::new("feedback (reported at the next tick)", s2, 2),
-            ],
-            ..Chart::default()
-        };
-        let bottom = Chart {
-            title: format!("{name} axis: tracking differences"),
-            x_label: "time since start (s)".into(),
-            y_label: format!("difference ({unit})"),
-            lines: vec![
-                Line::new("target − command", s3, 3),
-                Line::new("command − feedback", s4, 4),
-            ],
-            ..Chart::default()
-        };
-        render(
-            &out.join(format!("axis_{name}.png")),
-            1200,
-            1000,
-            &[top, bottom],
-        )?;
-    }
-
-    // Axis spectra: realised over computed, run phase.
-    let run: Vec<_> = full
-        .iter()
-        .filter(|r| r.0.phase == Some(Phase::Run))
-        .collect();
-    let segment = welch_segment(run.len(), rate);
-    let mut spectra_csv = String::from("axis,omega_rad_s,target_psd,feedback_psd\n");
-    let mut charts = Vec::new();
-    for axis in AxisId::ALL {
-        let (i, name) = (axis.index(), axis.name());
-        let target: Vec<f64> = run.iter().map(|r| r.1[i]).collect();
-        let feedback: Vec<f64> = run.iter().map(|r| r.3[i]).collect();
-        let st = welch(&target, rate, segment);
-        let sf = welch(&feedback, rate, segment);
-        for (a, b) in st.iter().zip(&sf) {
-            let _ = writeln!(spectra_csv, "{name},{},{:e},{:e}", a.0, a.1, b.1);
-        }
-        let si = format!("{}²·s", si_unit(axis));
-        charts.push(Chart {
-            title: format!(
-                "{name}: spectrum of the realised motion over the computed target (Welch)"
-            ),
-            x_label: "frequency ω (rad/s)".into(),
-            y_label: format!("PSD ({si})"),
-            lines: vec![
-                Line::new("computed target", st, 0),
-                Line::new("realised (feedback)", sf, 3).dashed(),
-            ],
-            y_log: true,
-            // Every decade the curves reach: the target's spectrum falls steeply past the band.
-            y_log_decades: Some(f64::INFINITY),
-            x_range: Some((0.0, 1.5)),
-            ..Chart::default()
-        });
-    }
-    write_file(&out.join("spectrum_axes.csv"), &spectra_csv)?;
-    render(&out.join("spectrum_axes.png"), 1200, 1800, &charts)?;
-
-    // Ship spectra: logged over the model's S_C (plan attachment).
-    let ship: Vec<[f64; 6]> = log
-        .ticks
-        .iter()
-        .filter(|t| t.phase == Some(Phase::Run))
-        .filter_map(|t| t.ship)
-        .collect();
-    let seg_ship = welch_segment(ship.len(), rate);
-    let mut ship_csv = String::from("dof,source,omega_rad_s,psd\n");
-    let mut charts = Vec::new();
-    for d in Dof::ALL {
-        let x: Vec<f64> = ship.iter().map(|p| p[d.index()]).collect();
-        let est = welch(&x, rate, seg_ship);
-        for (w, s) in &est {
-            let _ = writeln!(ship_csv, "{},welch,{w},{s:e}", d.name());
-        }
-        let model: Vec<(f64, f64)> = log
-            .plan
-            .as_ref()
-            .and_then(|p| p.get("dof")?.get(d.name()))
-            .map(|v| {
-                let num = |k: &str| -> Vec<f64> {
-                    v.get(k)
-                        .and_then(Value::as_array)
-                        .map(|a| a.iter().filter_map(Value::as_f64).collect())
-                        .unwrap_or_default()
-                };
-                num("omega_rad_s").into_iter().zip(num("s_c")).collect()
-            })
-            .unwrap_or_default();
-        for (w, s) in &model {
-            let _ = writeln!(ship_csv, "{},model,{w},{s:e}", d.name());
-        }
-        let unit = if d.is_angular() { "rad²·s" } else { "m²·s" };
-        charts.push(Chart {
-            title: format!(
-                "ship {}: logged motion (Welch) over the model's S_C",
-                d.name()
-            ),
-            x_label: "frequency ω (rad/s)".into(),
-            y_label: format!("PSD ({unit})"),
-            lines: vec![
-                Line::new("model S_C (plan)", model, 0).with_markers(),
-                Line::new("logged (Welch)", est, 3),
-            ],
-            y_log: true,
-            x_range: Some((0.0, 1.0)),
-            ..Chart::default()
-        });
-    }
-    write_file(&out.join("spectrum_ship.csv"), &ship_csv)?;
-    render(&out.join("spectrum_ship.png"), 1200, 2400, &charts)?;
-
-    // Jitter histogram, us.
-    let mut jitter: Vec<f64> = log
-        .ticks
-        .iter()
-        .filter_map(|t| t.wake_jitter_ns)
-        .map(|ns| ns as f64 * 1e-3)
-        .collect();
-    jitter.sort_by(f64::total_cmp);
-    let mut compute: Vec<f64> = log
-        .ticks
-        .iter()
-        .filter_map(|t| t.compute_ns)
-        .map(|ns| ns as f64 * 1e-3)
-        .collect();
-    compute.sort_by(f64::total_cmp);
-    let (lo, hi) = match (jitter.first(), jitter.last()) {
-        (Some(&a), Some(&b)) if b > a => (a, b),
-        (Some(&a), _) => (a - 1.0, a + 1.0),
-        _ => (0.0, 1.0),
+    let ctx = Report {
+        log,
+        out,
+        start,
+        rate,
+        full: &full,
+        run: full
+            .iter()
+            .filter(|r| r.0.phase == Some(Phase::Run))
+            .collect(),
+        simulated_time,
     };
-    let bins = 60usize;
-    let width = (hi - lo) / bins as f64;
-    let edges: Vec<f64> = (0..=bins).map(|i| lo + i as f64 * width).collect();
-    let mut counts = vec![0.0; bins];
-    for &j in &jitter {
-        let b = (((j - lo) / width) as usize).min(bins - 1);
-        counts[b] += 1.0;
-    }
-    let mut jcsv = String::from("bin_lo_us,bin_hi_us,ticks\n");
-    for b in 0..bins {
-        let _ = writeln!(jcsv, "{},{},{}", edges[b], edges[b + 1], counts[b]);
-    }
-    let jitter_chart = if simulated_time {
-        jcsv = format!("# wake-up jitter {JITTER_NOT_APPLICABLE}\nbin_lo_us,bin_hi_us,ticks\n");
-        Chart {
-            title: format!(
-                "Tick wake-up jitter: {JITTER_NOT_APPLICABLE}, the ticks ran back to back"
-            ),
-            x_label: "wake-up time minus deadline (µs)".into(),
-            y_label: "ticks".into(),
-            ..Chart::default()
-        }
-    } else {
-        Chart {
-            title: format!("Tick wake-up jitter ({} ticks)", jitter.len()),
-            x_label: "wake-up time minus deadline (µs)".into(),
-            y_label: "ticks".into(),
-            bars: Some(Bars {
-                label: "ticks per bin".into(),
-                edges,
-                counts,
-            }),
-            ..Chart::default()
-        }
-    };
-    write_file(&out.join("jitter.csv"), &jcsv)?;
-    render(&out.join("jitter.png"), 1200, 720, &[jitter_chart])?;
+
+    plots::axis_series(&ctx)?;
+    let segment = plots::axis_spectra(&ctx)?;
+    plots::ship_spectra(&ctx)?;
+    let (jitter, compute) = plots::jitter(&ctx)?;
 
     // report.md
     let mut md = String::new();
-    let _ = writeln!(md, "# Run report\n");
-    let run_meta = log.run_metadata();
-    let meta = |f: fn(&RunMetadata) -> String| run_meta.as_ref().map_or_else(|| "?".into(), f);
-    let _ = writeln!(md, "- log: `{}`", source.display());
-    match (&log.truncated, log.recovered()) {
-        (None, None) => {
-            let _ = writeln!(md, "- log complete: yes");
-        }
-        (None, Some(r)) => {
-            let _ = writeln!(
-                md,
-                "- log **recovered** by `platformd recover` from `{}`, the log of a run that was cut short ({} bytes after its last complete record dropped{}): complete from the start to the last chunk written.",
-                r.source,
-                r.dropped_bytes,
-                if r.stopped.is_empty() {
-                    String::new()
-                } else {
-                    format!("; {}", r.stopped)
-                }
-            );
-        }
-        (Some(why), _) => {
-            let _ = writeln!(
-                md,
-                "- **log TRUNCATED**: {why}. This report covers the {} ticks it holds.",
-                log.ticks.len()
-            );
-        }
-    }
-    let _ = writeln!(
-        md,
-        "- profile `{}`, seed {}, mode {}, tick rate {} Hz, platformd {}",
-        meta(|m| m.profile_name.clone()),
-        meta(|m| m.seed.to_string()),
-        meta(|m| m.mode.clone()),
-        meta(|m| m.tick_hz.to_string()),
-        meta(|m| m.version.clone())
-    );
-    let dur = log.ticks.last().map(t_of).unwrap_or(0.0);
-    let _ = writeln!(
-        md,
-        "- {} ticks over {dur:.2} s ({} in the `run` phase, {} with target, command and the next tick's feedback), {} messages",
-        log.ticks.len(),
-        run.len(),
-        full.len(),
-        log.messages
-    );
-    if let Some(m) = log.ticks.iter().rev().find_map(|t| t.missed_ticks) {
-        let _ = writeln!(md, "- missed ticks: {m}");
-    }
-    let _ = writeln!(md, "\n## Summary per axis\n");
-    let _ = writeln!(
-        md,
-        "Average amplitude: mean half crest-to-trough height between zero up-crossings (docs/offline.md), over the `run` phase, of each position minus the mean of its target; ± is its standard error from {AMPLITUDE_GROUPS} stretches. Error = (realised - computed) / computed. The feedback logged with a tick is where the previous tick's command put the axis (the ack reports the position on arrival), so each tick's target and command are compared with the next tick's feedback.\n"
-    );
-    let _ = writeln!(
-        md,
-        "| axis | unit | computed avg amp | realised avg amp | avg amp error | waves | RMS target−command | RMS command−feedback | RMS target−feedback | peak target−feedback | limiting ticks | limiting events |"
-    );
-    let _ = writeln!(md, "|{}", "---|".repeat(12));
-    // The axis with the largest error: its error, spread and wave count decide the verdict.
-    let mut worst: Option<(f64, f64, usize)> = None;
-    for axis in AxisId::ALL {
-        let name = axis.name();
-        let r = &results[axis.index()];
-        let (unit, k) = axis.kind().display();
-        let e = r.amplitude_error_pct();
-        let se = r.amplitude_error_se_pct;
-        if e.is_finite() && worst.is_none_or(|w| e.abs() > w.0) {
-            worst = Some((e.abs(), se, r.computed.waves.min(r.realised.waves)));
-        }
-        let pm = |a: &AmplitudeEstimate| {
-            if a.std_error.is_finite() {
-                format!("{:.4} ± {:.4}", a.mean * k, a.std_error * k)
-            } else {
-                format!("{:.4}", a.mean * k)
-            }
-        };
-        let _ = writeln!(
-            md,
-            "| {name} | {unit} | {} | {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.5} | {} | {} |",
-            pm(&r.computed),
-            pm(&r.realised),
-            if se.is_finite() {
-                format!("{} ± {se:.3} %", fmt_pct(e))
-            } else {
-                format!("{} ± n/a", fmt_pct(e))
-            },
-            r.computed.waves,
-            r.target_minus_command.0 * k,
-            r.command_minus_feedback.0 * k,
-            r.target_minus_feedback.0 * k,
-            r.target_minus_feedback.1 * k,
-            r.limiting_ticks,
-            r.limiting_events
-        );
-    }
-    let _ = writeln!(
-        md,
-        "\nThe paper reports an average error of the wave amplitude under {PAPER_AMPLITUDE_ERROR_PCT} %. This run: {}.",
-        verdict(worst)
-    );
-    let controllers: Vec<ControllerResult> = ControllerId::ALL
-        .into_iter()
-        .filter_map(|c| controller_result(c, &log.controller_status[c.index()]))
-        .collect();
-    if !controllers.is_empty() {
-        let _ = writeln!(md, "\n## Controllers: status reports\n");
-        let _ = writeln!(
-            md,
-            "Polled controllers (GRBL) report their position when asked (`?`); the driver logs each report (`/controller/X/status`). Following error: the target for the report's time minus the reported position, in the controller's unit. Lag: the driver's smoothed estimate of how long after handing a target over the controller reaches it.\n"
-        );
-        let _ = writeln!(
-            md,
-            "| controller | driver | reports logged | reports parsed | unparsed | error: replies | dry restarts | segments skipped | lag median (s) | lag max (s) |\n|---|---|---|---|---|---|---|---|---|---|"
-        );
-        for r in &controllers {
-            let _ = writeln!(
-                md,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} |",
-                r.controller.name(),
-                r.driver,
-                r.logged,
-                r.parsed,
-                r.unparsed,
-                r.errors,
-                r.dry_restarts,
-                r.segments_skipped,
-                r.lag_median_s,
-                r.lag_max_s
-            );
-        }
-        let _ = writeln!(
-            md,
-            "\n| controller | axis | unit | reports with an error | RMS following error | p99 \\|error\\| | max \\|error\\| |\n|---|---|---|---|---|---|---|"
-        );
-        for r in &controllers {
-            for a in &r.axes {
-                let _ = writeln!(
-                    md,
-                    "| {} | {} | {} | {} | {:.4} | {:.4} | {:.4} |",
-                    r.controller.name(),
-                    a.axis,
-                    a.unit,
-                    a.n,
-                    a.rms,
-                    a.p99,
-                    a.max
-                );
-            }
-        }
-        for c in ControllerId::ALL {
-            let reports = &log.controller_status[c.index()];
-            if reports.is_empty() {
-                continue;
-            }
-            let mut csv = format!(
-                "t_s,report,state,planner_blocks_free,in_flight_bytes,lag_s,lag_raw_s,feed_scale,{0}_position,{0}_following_error,{1}_position,{1}_following_error\n",
-                reports[0].axes[0].axis, reports[0].axes[1].axis
-            );
-            let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
-            for r in reports {
-                let _ = writeln!(
-                    csv,
-                    "{},{},{},{},{},{},{},{},{},{},{},{}",
-                    r.t_s,
-                    r.report,
-                    r.state,
-                    r.planner_blocks_free
-                        .map(|b| b.to_string())
-                        .unwrap_or_default(),
-                    r.in_flight_bytes,
-                    opt(r.lag_s),
-                    opt(r.lag_raw_s),
-                    r.feed_scale,
-                    r.axes[0].position,
-                    opt(r.axes[0].following_error),
-                    r.axes[1].position,
-                    opt(r.axes[1].following_error)
-                );
-            }
-            write_file(&out.join(format!("controller_{}.csv", c.key())), &csv)?;
-        }
-    }
-    let _ = writeln!(md, "\n## Timing\n");
-    let jitter_row = if simulated_time {
-        format!(
-            "| wake-up jitter | {JITTER_NOT_APPLICABLE} | {JITTER_NOT_APPLICABLE} | {JITTER_NOT_APPLICABLE} |"
-        )
-    } else {
-        format!(
-            "| wake-up jitter | {:.1} | {:.1} | {:.1} |",
-            quantile(&jitter, 0.5),
-            quantile(&jitter, 0.99),
-            jitter.last().copied().unwrap_or(f64::NAN)
-        )
-    };
-    let _ = writeln!(
-        md,
-        "| quantity | p50 (µs) | p99 (µs) | max (µs) |\n|---|---|---|---|\n{jitter_row}\n| compute | {:.1} | {:.1} | {:.1} |",
-        quantile(&compute, 0.5),
-        quantile(&compute, 0.99),
-        compute.last().copied().unwrap_or(f64::NAN)
-    );
-    let _ = writeln!(md, "\n## Events\n");
-    let count = |l: Level| log.events.iter().filter(|e| e.level == l).count();
-    let _ = writeln!(
-        md,
-        "{} events: {} info, {} warnings, {} errors.\n",
-        log.events.len(),
-        log.events.iter().filter(|e| e.level <= Level::Info).count(),
-        count(Level::Warning),
-        log.events
-            .iter()
-            .filter(|e| e.level >= Level::Error)
-            .count()
-    );
-    for e in log.events.iter().take(40) {
-        let t = e.log_ns.saturating_sub(start) as f64 * 1e-9;
-        md.push_str(&event_item(t, e));
-    }
-    if log.events.len() > 40 {
-        let _ = writeln!(md, "- ... {} more", log.events.len() - 40);
-    }
+    markdown::header(&ctx, source, &mut md);
+    markdown::summary_per_axis(&results, &mut md);
+    markdown::controllers(&ctx, &mut md)?;
+    markdown::timing(&ctx, &jitter, &compute, &mut md);
+    markdown::events(&ctx, &mut md);
     if let Some(section) = crate::link_report::write(log, out)? {
         md.push_str(&section);
     }
-    let _ = writeln!(md, "\n## Files\n");
-    for (f, what) in [
-        (
-            "axis_{level,lift,swing,rotary}.png/.csv",
-            "target, command, feedback and differences against time",
-        ),
-        (
-            "spectrum_axes.png/.csv",
-            "Welch PSD of realised over computed axis motion, run phase",
-        ),
-        (
-            "spectrum_ship.png/.csv",
-            "Welch PSD of the logged ship motion over the model's S_C",
-        ),
-        ("jitter.png/.csv", "wake-up jitter histogram"),
-        (
-            "controller_{a,b}.csv",
-            "each status report of a polled (GRBL) controller, where there are any",
-        ),
-    ] {
-        let _ = writeln!(md, "- `{f}`: {what}");
-    }
-    let _ = writeln!(
-        md,
-        "\nWelch: Hann window, 50 % overlap, segments of {segment} ticks ({:.1} s, resolution {:.3} rad/s).",
-        segment as f64 / rate,
-        2.0 * PI * rate / segment as f64
-    );
+    markdown::files(&ctx, segment, &mut md);
     write_file(&out.join("report.md"), &md)?;
     Ok(md)
 }

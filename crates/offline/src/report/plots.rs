@@ -1,0 +1,236 @@
+//! The report's plots and their CSV files: per-axis time series, axis and ship spectra, the
+//! wake-up jitter histogram.
+
+use super::{JITTER_NOT_APPLICABLE, Report, si_unit, welch, welch_segment, write_file};
+use crate::Result;
+use crate::plot::{Bars, Chart, Line, render};
+use format::Phase;
+use format::axes::AxisId;
+use serde_json::Value;
+use std::fmt::Write as _;
+use wave::Dof;
+
+/// Per-axis time series: `axis_{level,lift,swing,rotary}.png/.csv`.
+pub(super) fn axis_series(ctx: &Report<'_>) -> Result<()> {
+    // Per-axis time series.
+    for axis in AxisId::ALL {
+        let (i, name) = (axis.index(), axis.name());
+        let (unit, k) = axis.kind().display();
+        let si = si_unit(axis);
+        let mut csv = format!(
+            "t_s,phase,target_{si},command_{si},feedback_{si},target_minus_command_{si},command_minus_feedback_{si}\n"
+        );
+        let mut series: [Vec<(f64, f64)>; 5] = Default::default();
+        for (t, a, b, c) in ctx.full {
+            let ts = ctx.t_of(t);
+            let _ = writeln!(
+                csv,
+                "{ts},{},{},{},{},{:e},{:e}",
+                t.phase.map(Phase::name).unwrap_or_default(),
+                a[i],
+                b[i],
+                c[i],
+                a[i] - b[i],
+                b[i] - c[i]
+            );
+            series[0].push((ts, a[i] * k));
+            series[1].push((ts, b[i] * k));
+            series[2].push((ts, c[i] * k));
+            series[3].push((ts, (a[i] - b[i]) * k));
+            series[4].push((ts, (b[i] - c[i]) * k));
+        }
+        write_file(&ctx.out.join(format!("axis_{name}.csv")), &csv)?;
+        let [s0, s1, s2, s3, s4] = series;
+        let top = Chart {
+            title: format!("{name} axis: target, command and feedback"),
+            x_label: "time since start (s)".into(),
+            y_label: format!("{name} position ({unit})"),
+            lines: vec![
+                Line::new("target (model)", s0, 0),
+                Line::new("command (planner)", s1, 1).dashed(),
+                Line::new("feedback (reported at the next tick)", s2, 2),
+            ],
+            ..Chart::default()
+        };
+        let bottom = Chart {
+            title: format!("{name} axis: tracking differences"),
+            x_label: "time since start (s)".into(),
+            y_label: format!("difference ({unit})"),
+            lines: vec![
+                Line::new("target − command", s3, 3),
+                Line::new("command − feedback", s4, 4),
+            ],
+            ..Chart::default()
+        };
+        render(
+            &ctx.out.join(format!("axis_{name}.png")),
+            1200,
+            1000,
+            &[top, bottom],
+        )?;
+    }
+    Ok(())
+}
+
+/// Axis spectra, realised over computed, run phase: `spectrum_axes.png/.csv`. Returns the Welch
+/// segment, ticks.
+pub(super) fn axis_spectra(ctx: &Report<'_>) -> Result<usize> {
+    // Axis spectra: realised over computed, run phase.
+    let segment = welch_segment(ctx.run.len(), ctx.rate);
+    let mut spectra_csv = String::from("axis,omega_rad_s,target_psd,feedback_psd\n");
+    let mut charts = Vec::new();
+    for axis in AxisId::ALL {
+        let (i, name) = (axis.index(), axis.name());
+        let target: Vec<f64> = ctx.run.iter().map(|r| r.1[i]).collect();
+        let feedback: Vec<f64> = ctx.run.iter().map(|r| r.3[i]).collect();
+        let st = welch(&target, ctx.rate, segment);
+        let sf = welch(&feedback, ctx.rate, segment);
+        for (a, b) in st.iter().zip(&sf) {
+            let _ = writeln!(spectra_csv, "{name},{},{:e},{:e}", a.0, a.1, b.1);
+        }
+        let si = format!("{}²·s", si_unit(axis));
+        charts.push(Chart {
+            title: format!(
+                "{name}: spectrum of the realised motion over the computed target (Welch)"
+            ),
+            x_label: "frequency ω (rad/s)".into(),
+            y_label: format!("PSD ({si})"),
+            lines: vec![
+                Line::new("computed target", st, 0),
+                Line::new("realised (feedback)", sf, 3).dashed(),
+            ],
+            y_log: true,
+            // Every decade the curves reach: the target's spectrum falls steeply past the band.
+            y_log_decades: Some(f64::INFINITY),
+            x_range: Some((0.0, 1.5)),
+            ..Chart::default()
+        });
+    }
+    write_file(&ctx.out.join("spectrum_axes.csv"), &spectra_csv)?;
+    render(&ctx.out.join("spectrum_axes.png"), 1200, 1800, &charts)?;
+    Ok(segment)
+}
+
+/// Ship spectra, logged over the model's S_C (plan attachment): `spectrum_ship.png/.csv`.
+pub(super) fn ship_spectra(ctx: &Report<'_>) -> Result<()> {
+    // Ship spectra: logged over the model's S_C (plan attachment).
+    let ship: Vec<[f64; 6]> = ctx
+        .log
+        .ticks
+        .iter()
+        .filter(|t| t.phase == Some(Phase::Run))
+        .filter_map(|t| t.ship)
+        .collect();
+    let seg_ship = welch_segment(ship.len(), ctx.rate);
+    let mut ship_csv = String::from("dof,source,omega_rad_s,psd\n");
+    let mut charts = Vec::new();
+    for d in Dof::ALL {
+        let x: Vec<f64> = ship.iter().map(|p| p[d.index()]).collect();
+        let est = welch(&x, ctx.rate, seg_ship);
+        for (w, s) in &est {
+            let _ = writeln!(ship_csv, "{},welch,{w},{s:e}", d.name());
+        }
+        let model: Vec<(f64, f64)> = ctx
+            .log
+            .plan
+            .as_ref()
+            .and_then(|p| p.get("dof")?.get(d.name()))
+            .map(|v| {
+                let num = |k: &str| -> Vec<f64> {
+                    v.get(k)
+                        .and_then(Value::as_array)
+                        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+                        .unwrap_or_default()
+                };
+                num("omega_rad_s").into_iter().zip(num("s_c")).collect()
+            })
+            .unwrap_or_default();
+        for (w, s) in &model {
+            let _ = writeln!(ship_csv, "{},model,{w},{s:e}", d.name());
+        }
+        let unit = if d.is_angular() { "rad²·s" } else { "m²·s" };
+        charts.push(Chart {
+            title: format!(
+                "ship {}: logged motion (Welch) over the model's S_C",
+                d.name()
+            ),
+            x_label: "frequency ω (rad/s)".into(),
+            y_label: format!("PSD ({unit})"),
+            lines: vec![
+                Line::new("model S_C (plan)", model, 0).with_markers(),
+                Line::new("logged (Welch)", est, 3),
+            ],
+            y_log: true,
+            x_range: Some((0.0, 1.0)),
+            ..Chart::default()
+        });
+    }
+    write_file(&ctx.out.join("spectrum_ship.csv"), &ship_csv)?;
+    render(&ctx.out.join("spectrum_ship.png"), 1200, 2400, &charts)?;
+    Ok(())
+}
+
+/// Jitter histogram, us: `jitter.png/.csv`. Returns the sorted wake-up jitter and compute
+/// times, us, for the timing table.
+pub(super) fn jitter(ctx: &Report<'_>) -> Result<(Vec<f64>, Vec<f64>)> {
+    // Jitter histogram, us.
+    let mut jitter: Vec<f64> = ctx
+        .log
+        .ticks
+        .iter()
+        .filter_map(|t| t.wake_jitter_ns)
+        .map(|ns| ns as f64 * 1e-3)
+        .collect();
+    jitter.sort_by(f64::total_cmp);
+    let mut compute: Vec<f64> = ctx
+        .log
+        .ticks
+        .iter()
+        .filter_map(|t| t.compute_ns)
+        .map(|ns| ns as f64 * 1e-3)
+        .collect();
+    compute.sort_by(f64::total_cmp);
+    let (lo, hi) = match (jitter.first(), jitter.last()) {
+        (Some(&a), Some(&b)) if b > a => (a, b),
+        (Some(&a), _) => (a - 1.0, a + 1.0),
+        _ => (0.0, 1.0),
+    };
+    let bins = 60usize;
+    let width = (hi - lo) / bins as f64;
+    let edges: Vec<f64> = (0..=bins).map(|i| lo + i as f64 * width).collect();
+    let mut counts = vec![0.0; bins];
+    for &j in &jitter {
+        let b = (((j - lo) / width) as usize).min(bins - 1);
+        counts[b] += 1.0;
+    }
+    let mut jcsv = String::from("bin_lo_us,bin_hi_us,ticks\n");
+    for b in 0..bins {
+        let _ = writeln!(jcsv, "{},{},{}", edges[b], edges[b + 1], counts[b]);
+    }
+    let jitter_chart = if ctx.simulated_time {
+        jcsv = format!("# wake-up jitter {JITTER_NOT_APPLICABLE}\nbin_lo_us,bin_hi_us,ticks\n");
+        Chart {
+            title: format!(
+                "Tick wake-up jitter: {JITTER_NOT_APPLICABLE}, the ticks ran back to back"
+            ),
+            x_label: "wake-up time minus deadline (µs)".into(),
+            y_label: "ticks".into(),
+            ..Chart::default()
+        }
+    } else {
+        Chart {
+            title: format!("Tick wake-up jitter ({} ticks)", jitter.len()),
+            x_label: "wake-up time minus deadline (µs)".into(),
+            y_label: "ticks".into(),
+            bars: Some(Bars {
+                label: "ticks per bin".into(),
+                edges,
+                counts,
+            }),
+            ..Chart::default()
+        }
+    };
+    write_file(&ctx.out.join("jitter.csv"), &jcsv)?;
+    render(&ctx.out.join("jitter.png"), 1200, 720, &[jitter_chart])?;
+    Ok((jitter, compute))
+}
