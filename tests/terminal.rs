@@ -263,16 +263,18 @@ fn availability_of(profile: &Profile, lag_s: f64, sea_s: f64) -> Availability {
 
 fn graded(wind_grade: i64, speed_grade: i64) -> Profile {
     let base = Profile::load(&workspace_root().join("configs/paper-example.toml")).expect("base");
-    plan::campaign::grade_profile(&base, wind_grade, speed_grade).expect("graded")
+    base.graded(plan::profile::GradedWind::Grade(wind_grade), speed_grade)
+        .expect("graded")
 }
 
 // The campaign's grades give the same model as `platformd sweep`'s (one definition of what a
-// grade does to a profile, reached two ways).
+// grade does to a profile, `Profile::graded`, reached two ways: a segment's grades and the
+// sweep's WMO table).
 #[test]
 fn campaign_grades_are_the_sweeps() {
     let base = Profile::load(&workspace_root().join("configs/paper-example.toml")).expect("base");
     for (w, s) in [(1, 1), (7, 2), (12, 5)] {
-        let c = plan::campaign::grade_profile(&base, w, s).expect("campaign");
+        let c = (base.graded(plan::profile::GradedWind::Grade(w), s)).expect("campaign");
         let o = offline::sweep::grade_profile(&base, w, s).expect("sweep");
         assert_eq!(c.model, o.model);
         assert_eq!((c.name, c.wind_speed_mps), (o.name, o.wind_speed_mps));

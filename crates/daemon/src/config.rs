@@ -31,10 +31,8 @@ struct RawConfig {
     link: Option<crate::controllers::LinkSection>,
     log: Option<RawLog>,
     realtime: Option<crate::realtime::config::RealtimeSection>,
-    // `[feed]` and `[terminal]` are validated by their own modules on the same text (they
-    // re-read it with spans, so their errors are located).
-    feed: Option<toml::Value>,
-    terminal: Option<toml::Value>,
+    feed: Option<Spanned<rig::feed::config::FeedSection>>,
+    terminal: Option<Spanned<rig::terminal::config::TerminalSection>>,
     homing: Option<plan::platform::HomingSection>,
     live: Option<crate::live::config::LiveSection>,
     status_interval_s: Option<Spanned<f64>>,
@@ -182,12 +180,12 @@ impl Config {
             )? as usize;
         }
         c.realtime = crate::realtime::config::parse(raw.realtime.as_ref(), path, text)?;
-        if raw.feed.is_some() {
-            c.feed = rig::feed::FeedConfig::from_toml(path, text)?;
-        }
-        if raw.terminal.is_some() {
-            c.terminal = rig::terminal::TerminalConfig::from_toml(path, text)?;
-        }
+        c.feed = (raw.feed.as_ref())
+            .map(|s| rig::feed::FeedConfig::from_section(s, path, text))
+            .transpose()?;
+        c.terminal = (raw.terminal.as_ref())
+            .map(|s| rig::terminal::TerminalConfig::from_section(s, path, text))
+            .transpose()?;
         c.live = crate::live::config::parse(raw.live.as_ref(), path, text)?;
         c.status_interval_s = positive(
             &raw.status_interval_s,

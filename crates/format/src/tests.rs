@@ -45,10 +45,12 @@ fn record() -> TickRecord {
         lag_raw_s: None,
         lag_s: Some(0.52),
         feed_scale: 0.97,
-        reports_unparsed: 1,
-        errors: 0,
-        segments_skipped: 3,
-        dry_restarts: 0,
+        counts: stepper::driver::ReportCounts {
+            reports_unparsed: 1,
+            errors: 0,
+            segments_skipped: 3,
+            dry_restarts: 0,
+        },
     });
     r
 }

@@ -366,7 +366,7 @@ mod tests {
                 seed: 1,
                 start_unix_ns: start,
                 tick_hz: 50.0,
-                mode: "simulate-fast".into(),
+                mode: format::RunMode::SimulateFast.name().into(),
             }
             .to_map(),
         );

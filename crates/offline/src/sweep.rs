@@ -14,7 +14,7 @@ use crate::amplitude::{AmplitudeEstimate, MODEL_REALISATIONS, model_average_ampl
 use crate::{GradeTable, SweepFormat, SweepOptions};
 use plan::input::InputError;
 use plan::platform::Platform;
-use plan::profile::Profile;
+use plan::profile::{GradedWind, Profile};
 use plan::run_plan::RunPlan;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -139,42 +139,34 @@ pub fn grade_profile(
     grade_profile_in(base, GradeTable::Wmo, wind_grade, speed_grade)
 }
 
-/// [`grade_profile`] with the wind speed of `table`.
+/// [`grade_profile`] with the wind speed of `table`: [`Profile::graded`], the one definition of
+/// what a grade does to a profile, with the grade's WMO wind (`sea.wind_grade`) or, for
+/// [`GradeTable::Paper`], Table I's printed speed (`sea.wind_speed_mps`).
 pub fn grade_profile_in(
     base: &Profile,
     table: GradeTable,
     wind_grade: i64,
     speed_grade: i64,
 ) -> Result<Profile, InputError> {
-    let cli = |key: &str, e: wave::ModelError| InputError {
-        file: PathBuf::from("command line"),
-        line_col: None,
-        key: Some(key.into()),
-        message: e.to_string(),
+    if let Spectrum::Jonswap { .. } = base.model.spectrum {
+        return Err(InputError::at(
+            &base.path,
+            &base.text,
+            base.span_of("sea.hs_m"),
+            Some("sea.spectrum"),
+            "a sweep over wind grades needs a wind-driven spectrum (\"paper\" or \"pierson-moskowitz\"), not \"jonswap\"",
+        ));
+    }
+    let wind = match table {
+        GradeTable::Wmo => GradedWind::Grade(wind_grade),
+        GradeTable::Paper => GradedWind::Speed {
+            grade: wind_grade,
+            speed_mps: table
+                .wind_speed_mps(wind_grade)
+                .map_err(|e| InputError::file(&base.path, format!("--wind-grades: {e}")))?,
+        },
     };
-    let u = table
-        .wind_speed_mps(wind_grade)
-        .map_err(|e| cli("--wind-grades", e))?;
-    let v =
-        wave::grades::ship_speed_of_grade_mps(speed_grade).map_err(|e| cli("--speed-grades", e))?;
-    let mut p = base.clone();
-    p.model.spectrum = match base.model.spectrum {
-        Spectrum::Paper { .. } => Spectrum::Paper { wind_speed_mps: u },
-        Spectrum::PiersonMoskowitz { .. } => Spectrum::PiersonMoskowitz { wind_speed_mps: u },
-        Spectrum::Jonswap { .. } => {
-            return Err(InputError::at(
-                &base.path,
-                &base.text,
-                base.span_of("sea.hs_m"),
-                Some("sea.spectrum"),
-                "a sweep over wind grades needs a wind-driven spectrum (\"paper\" or \"pierson-moskowitz\"), not \"jonswap\"",
-            ));
-        }
-    };
-    p.wind_speed_mps = Some(u);
-    p.model.ship_speed_mps = v;
-    p.name = format!("{}-wind{wind_grade}-speed{speed_grade}", base.name);
-    Ok(p)
+    base.graded(wind, speed_grade)
 }
 
 /// Plans one combination on the built-in platform (never fails: a refusal is recorded in the

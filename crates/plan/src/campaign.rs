@@ -40,7 +40,7 @@
 
 use crate::input::{InputError, from_toml};
 use crate::platform::Platform;
-use crate::profile::Profile;
+use crate::profile::{GradedWind, Profile};
 use crate::run_plan::RunPlan;
 use crate::sample::Ramp;
 use crate::sample::Target;
@@ -570,7 +570,7 @@ impl Cx<'_> {
                 "cannot be loaded".into(),
             )
         })?;
-        let profile = grade_profile(b, wind_grade, speed_grade).map_err(|e| {
+        let profile = b.graded(GradedWind::Grade(wind_grade), speed_grade).map_err(|e| {
             self.err(
                 Some(w.span()),
                 &key("wind_grade"),
@@ -589,42 +589,6 @@ impl Cx<'_> {
             },
         ))
     }
-}
-
-/// The base profile with a wind grade and a ship speed grade: its text with `sea.wind_grade`
-/// and `ship.speed_grade` set (and the other wind and speed keys removed) and `name` set to
-/// `BASE-windW-speedS`, parsed and validated by [`Profile::parse`] (so the result's text
-/// reproduces it). Errors are located in that text.
-pub fn grade_profile(
-    base: &Profile,
-    wind_grade: i64,
-    speed_grade: i64,
-) -> Result<Profile, InputError> {
-    let bad = |m: String| InputError::file(&base.path, m);
-    let mut doc: toml::Table = toml::from_str(&base.text)
-        .map_err(|e| bad(format!("cannot read the base profile: {e}")))?;
-    let table = |doc: &mut toml::Table, name: &str| -> Result<toml::Table, InputError> {
-        match doc.remove(name) {
-            Some(toml::Value::Table(t)) => Ok(t),
-            _ => Err(bad(format!("the base profile has no [{name}] table"))),
-        }
-    };
-    let mut sea = table(&mut doc, "sea")?;
-    sea.remove("wind_speed_mps");
-    sea.insert("wind_grade".into(), toml::Value::Integer(wind_grade));
-    let mut ship = table(&mut doc, "ship")?;
-    for k in ["speed_kmh", "speed_mps"] {
-        ship.remove(k);
-    }
-    ship.insert("speed_grade".into(), toml::Value::Integer(speed_grade));
-    doc.insert("sea".into(), toml::Value::Table(sea));
-    doc.insert("ship".into(), toml::Value::Table(ship));
-    doc.insert(
-        "name".into(),
-        toml::Value::String(format!("{}-wind{wind_grade}-speed{speed_grade}", base.name)),
-    );
-    let text = toml::to_string(&doc).map_err(|e| bad(format!("cannot write the profile: {e}")))?;
-    Profile::parse(&base.path, &text)
 }
 
 /// The cross-fade weight into a segment starting at campaign time `start_s`, at `t_s`: the

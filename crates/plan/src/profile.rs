@@ -170,6 +170,22 @@ pub struct Profile {
     spans: HashMap<String, Range<usize>>,
 }
 
+/// The wind of a graded profile ([`Profile::graded`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GradedWind {
+    /// A Beaufort grade, 1..=12: the profile's own `sea.wind_grade` (the midpoint of the WMO
+    /// bounds).
+    Grade(i64),
+    /// A grade whose wind speed another table gives (`platformd sweep --grades paper`): the
+    /// grade names the profile, the speed is `sea.wind_speed_mps`.
+    Speed {
+        /// The grade, for the name.
+        grade: i64,
+        /// Its wind speed, m/s.
+        speed_mps: f64,
+    },
+}
+
 impl Profile {
     /// Reads and validates the profile at `path`.
     pub fn load(path: &Path) -> Result<Profile, InputError> {
@@ -638,6 +654,54 @@ struct Sea {
     phases: PhaseMode,
     /// The wind speed U the spectrum uses, m/s (None for JONSWAP).
     wind_speed_mps: Option<f64>,
+}
+
+impl Profile {
+    /// This profile with a wind grade and a ship speed grade, the one definition of what a
+    /// grade does to a profile (campaign segments, `platformd sweep`, the figures): its text
+    /// with `sea.wind_grade` (or, for [`GradedWind::Speed`], `sea.wind_speed_mps`) and
+    /// `ship.speed_grade` set, the other wind and speed keys removed, and `name` set to
+    /// `BASE-windW-speedS`, parsed and validated by [`Profile::parse`] (so the result's text
+    /// reproduces it). Errors are located in that text.
+    pub fn graded(&self, wind: GradedWind, speed_grade: i64) -> Result<Profile, InputError> {
+        let base = self;
+        let bad = |m: String| InputError::file(&base.path, m);
+        let mut doc: toml::Table = toml::from_str(&base.text)
+            .map_err(|e| bad(format!("cannot read the base profile: {e}")))?;
+        let table = |doc: &mut toml::Table, name: &str| -> Result<toml::Table, InputError> {
+            match doc.remove(name) {
+                Some(toml::Value::Table(t)) => Ok(t),
+                _ => Err(bad(format!("the base profile has no [{name}] table"))),
+            }
+        };
+        let mut sea = table(&mut doc, "sea")?;
+        sea.remove("wind_speed_mps");
+        sea.remove("wind_grade");
+        let wind_grade = match wind {
+            GradedWind::Grade(g) => {
+                sea.insert("wind_grade".into(), toml::Value::Integer(g));
+                g
+            }
+            GradedWind::Speed { grade, speed_mps } => {
+                sea.insert("wind_speed_mps".into(), toml::Value::Float(speed_mps));
+                grade
+            }
+        };
+        let mut ship = table(&mut doc, "ship")?;
+        for k in ["speed_kmh", "speed_mps"] {
+            ship.remove(k);
+        }
+        ship.insert("speed_grade".into(), toml::Value::Integer(speed_grade));
+        doc.insert("sea".into(), toml::Value::Table(sea));
+        doc.insert("ship".into(), toml::Value::Table(ship));
+        doc.insert(
+            "name".into(),
+            toml::Value::String(format!("{}-wind{wind_grade}-speed{speed_grade}", base.name)),
+        );
+        let text =
+            toml::to_string(&doc).map_err(|e| bad(format!("cannot write the profile: {e}")))?;
+        Profile::parse(&base.path, &text)
+    }
 }
 
 #[cfg(test)]

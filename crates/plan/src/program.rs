@@ -80,7 +80,7 @@ impl ReloadSource {
                 speed_grade,
             } => {
                 let b = crate::profile::Profile::load(base)?;
-                crate::campaign::grade_profile(&b, *wind_grade, *speed_grade)
+                b.graded(crate::profile::GradedWind::Grade(*wind_grade), *speed_grade)
             }
         }
     }

@@ -116,6 +116,13 @@ pub struct ControllerReport {
     pub lag_s: Option<f64>,
     /// Feed scale the lag controller applies after this report (1 = as planned).
     pub feed_scale: f64,
+    /// The link's counters so far.
+    pub counts: ReportCounts,
+}
+
+/// A polled controller's link counters so far, as each of its status reports carries them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ReportCounts {
     /// Reports that did not parse on this link so far.
     pub reports_unparsed: u64,
     /// `error:N` answers on this link so far, but for those held in dry restarts.

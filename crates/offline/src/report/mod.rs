@@ -352,9 +352,6 @@ fn si_unit(a: AxisId) -> &'static str {
     }
 }
 
-/// The `run` metadata's mode of a `--fast` run (ticks on simulated time).
-pub const SIMULATED_TIME_MODE: &str = "simulate-fast";
-
 /// What the report says for the wake-up jitter of a run on simulated time.
 pub const JITTER_NOT_APPLICABLE: &str = "n/a (simulated time)";
 
@@ -470,7 +467,7 @@ pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
     // Under --fast the ticks run back to back on simulated time: no deadline, no wake-up.
     let simulated_time = log
         .run_metadata()
-        .is_some_and(|m| m.mode == SIMULATED_TIME_MODE);
+        .is_some_and(|m| m.mode == format::RunMode::SimulateFast.name());
     let ctx = Report {
         log,
         out,

@@ -155,12 +155,13 @@ impl Default for FeedConfig {
 
 #[derive(Debug, Deserialize)]
 struct Doc {
-    feed: Option<Spanned<RawFeed>>,
+    feed: Option<Spanned<FeedSection>>,
 }
 
+/// `[feed]` of the platform config as written (validated by [`FeedConfig::from_section`]).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawFeed {
+pub struct FeedSection {
     udp: Option<Spanned<String>>,
     port: Option<Spanned<String>>,
     baud: Option<Spanned<i64>>,
@@ -347,11 +348,20 @@ impl FeedConfig {
     /// sentences x 10 bits.
     pub fn from_toml(file: &Path, text: &str) -> Result<Option<FeedConfig>, InputError> {
         let doc: Doc = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
-        let Some(raw) = doc.feed else {
-            return Ok(None);
-        };
+        doc.feed
+            .map(|raw| FeedConfig::from_section(&raw, file, text))
+            .transpose()
+    }
+
+    /// The `[feed]` table as the platform config's one parse read it (`text`, from `file`),
+    /// validated as [`FeedConfig::from_toml`] says.
+    pub fn from_section(
+        raw: &Spanned<FeedSection>,
+        file: &Path,
+        text: &str,
+    ) -> Result<FeedConfig, InputError> {
         let table_span = raw.span();
-        let raw = raw.into_inner();
+        let raw = raw.get_ref();
         let at = Locator {
             file,
             text,
@@ -392,15 +402,15 @@ impl FeedConfig {
             link_true_bearing_rad,
             heave_sense: raw.heave_sense.unwrap_or(d.heave_sense),
         };
-        config.check_baud(&at, &raw, table_span)?;
-        Ok(Some(config))
+        config.check_baud(&at, raw, table_span)?;
+        Ok(config)
     }
 
     /// A serial feed must fit its baud rate: rate x bytes of the longest sentences x 10 bits.
     fn check_baud(
         &self,
         at: &Locator<'_>,
-        raw: &RawFeed,
+        raw: &FeedSection,
         table_span: Range<usize>,
     ) -> Result<(), InputError> {
         let rate_hz = self.rate_hz;

@@ -47,7 +47,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use wave::{Dof, ShipMotion};
 
-mod config;
+pub mod config;
 
 pub use config::{
     DEFAULT_FEED_BAUD, DEFAULT_NOISE_SEED, DEFAULT_RATE_HZ, FeedConfig, FeedOutput, FeedSentence,

@@ -48,7 +48,7 @@ impl<T: Transport> GrblDriver<T> {
         line: &str,
         settings: Option<&mut GrblSettings>,
     ) -> Result<(), DriverError> {
-        self.command_within(line, settings, self.config.reply_timeout_s)
+        self.command_within(line, settings, self.config.timeouts.reply_timeout_s)
     }
 
     /// [`command`](Self::command) waiting at most `timeout_s` for its answer.
@@ -134,14 +134,14 @@ impl<T: Transport> GrblDriver<T> {
         self.reader.events.clear();
         self.stream.counter.clear();
         let start = self.now_s();
-        let deadline = start + self.config.connect_timeout_s;
+        let deadline = start + self.config.timeouts.connect_timeout_s;
         let mut next_reset = start;
         let banner = loop {
             let now = self.now_s();
             if now >= deadline {
                 return Err(DriverError::Dead(format!(
                     "no GRBL banner within {} s of a soft reset (0x18)",
-                    self.config.connect_timeout_s
+                    self.config.timeouts.connect_timeout_s
                 )));
             }
             if now >= next_reset {
@@ -184,14 +184,14 @@ impl<T: Transport> GrblDriver<T> {
 
     /// GRBL's state from a fresh report (before the axes are known).
     pub(super) fn query_state(&mut self) -> Result<GrblState, DriverError> {
-        let deadline = self.now_s() + self.config.reply_timeout_s;
+        let deadline = self.now_s() + self.config.timeouts.reply_timeout_s;
         self.transport.send(&[STATUS_QUERY])?;
         let mut got = None;
         while got.is_none() {
             let Some(e) = self.next_event(deadline)? else {
                 return Err(DriverError::Dead(format!(
                     "GRBL sent no status report within {} s of `?`",
-                    self.config.reply_timeout_s
+                    self.config.timeouts.reply_timeout_s
                 )));
             };
             if e == Event::Status {

@@ -217,10 +217,12 @@ impl<T: Transport> GrblDriver<T> {
             lag_raw_s: status.lag_raw_s,
             lag_s: status.lag_s,
             feed_scale: self.lag.feed_scale,
-            reports_unparsed: self.counters.reports_unparsed,
-            errors: self.counters.errors,
-            segments_skipped: self.counters.segments_skipped,
-            dry_restarts: self.counters.dry_restarts,
+            counts: crate::driver::ReportCounts {
+                reports_unparsed: self.counters.reports_unparsed,
+                errors: self.counters.errors,
+                segments_skipped: self.counters.segments_skipped,
+                dry_restarts: self.counters.dry_restarts,
+            },
         }
     }
 

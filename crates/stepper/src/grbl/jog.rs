@@ -143,11 +143,11 @@ impl<T: Transport> GrblDriver<T> {
             self.stream.dry_restart = None;
             return Ok(());
         }
-        if now - r.since_s > self.config.stop_timeout_s {
+        if now - r.since_s > self.config.timeouts.stop_timeout_s {
             return Err(DriverError::Dead(format!(
                 "GRBL ran its queued jog as a cycle after its planner ran dry (error:8) and was \
                  not idle again within {} s (state {})",
-                self.config.stop_timeout_s,
+                self.config.timeouts.stop_timeout_s,
                 state.map_or("no report", |s| s.name())
             )));
         }

@@ -194,6 +194,13 @@ pub struct GrblConfig {
     /// Largest feed correction, fraction (default 0.5: feeds 0.5 .. 1.5 x; GRBL still caps each
     /// axis at its `$11N` rate).
     pub max_feed_correction: f64,
+    /// How long connect, commands, stops and emergency stops wait.
+    pub timeouts: GrblTimeouts,
+}
+
+/// How long a GRBL link waits for each kind of answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrblTimeouts {
     /// How long connect waits for the banner, resending the reset every second, s (default 5).
     pub connect_timeout_s: f64,
     /// How long a `$` or G-code command at connect or setup waits for its `ok`, s (default 2).
@@ -221,10 +228,12 @@ impl Default for GrblConfig {
             lag_gain_per_s: 0.8,
             lag_integral_gain_per_s2: 0.16,
             max_feed_correction: 0.5,
-            connect_timeout_s: 5.0,
-            reply_timeout_s: 2.0,
-            stop_timeout_s: 5.0,
-            estop_confirm_s: 0.5,
+            timeouts: GrblTimeouts {
+                connect_timeout_s: 5.0,
+                reply_timeout_s: 2.0,
+                stop_timeout_s: 5.0,
+                estop_confirm_s: 0.5,
+            },
         }
     }
 }
@@ -286,10 +295,10 @@ impl GrblConfig {
             ("max_lag_s", self.max_lag_s),
             ("dead_after_s", self.dead_after_s),
             ("stall_s", self.stall_s),
-            ("connect_timeout_s", self.connect_timeout_s),
-            ("reply_timeout_s", self.reply_timeout_s),
-            ("stop_timeout_s", self.stop_timeout_s),
-            ("estop_confirm_s", self.estop_confirm_s),
+            ("connect_timeout_s", self.timeouts.connect_timeout_s),
+            ("reply_timeout_s", self.timeouts.reply_timeout_s),
+            ("stop_timeout_s", self.timeouts.stop_timeout_s),
+            ("estop_confirm_s", self.timeouts.estop_confirm_s),
         ];
         for (k, v) in pos {
             if !(v.is_finite() && v > 0.0) {
@@ -638,7 +647,7 @@ impl<T: Transport> Driver for GrblDriver<T> {
 
     fn estop(&mut self) -> Result<(), DriverError> {
         self.transport.send(&[SOFT_RESET])?;
-        let deadline = self.now_s() + self.config.estop_confirm_s;
+        let deadline = self.now_s() + self.config.timeouts.estop_confirm_s;
         loop {
             match self.next_event(deadline)? {
                 Some(Event::Banner(_)) => break,
@@ -646,7 +655,7 @@ impl<T: Transport> Driver for GrblDriver<T> {
                 None => {
                     return Err(DriverError::Dead(format!(
                         "GRBL did not confirm the soft reset (no banner within {} s)",
-                        self.config.estop_confirm_s
+                        self.config.timeouts.estop_confirm_s
                     )));
                 }
             }
@@ -1059,7 +1068,7 @@ mod tests {
             .expect("an X word");
         // Targets reach 4000 * 2.98 s / 800 = 14.9 mm (the driver plans no lead itself).
         assert!(x_last > 14.0, "{jogs:?}");
-        assert_eq!(d.take_report().map(|r| r.dry_restarts), Some(1));
+        assert_eq!(d.take_report().map(|r| r.counts.dry_restarts), Some(1));
     }
 
     // A hold that never ends (a feed-hold button pressed) is a fault, within stop_timeout_s.
@@ -1325,7 +1334,7 @@ mod tests {
         assert_eq!(jogs.len() as u64, c.segments_sent, "{c:?}");
         // Segments went on after the refused one (at 1.0 s of 2.0 s, one per 0.1 s).
         assert!(c.segments_sent >= 18, "{c:?}");
-        assert_eq!(d.take_report().map(|r| r.errors), Some(1));
+        assert_eq!(d.take_report().map(|r| r.counts.errors), Some(1));
     }
 
     // Two refused in a row is no longer noise: a driver sending bad lines faults at once.

@@ -33,7 +33,7 @@ impl<T: Transport> GrblDriver<T> {
         wait: &SettleWait,
         mut settled: impl FnMut(&mut Self, bool) -> Result<bool, DriverError>,
     ) -> Result<(), DriverError> {
-        let deadline = self.now_s() + self.config.stop_timeout_s;
+        let deadline = self.now_s() + self.config.timeouts.stop_timeout_s;
         let mut next_query = self.now_s();
         loop {
             let now = self.now_s();
@@ -44,7 +44,7 @@ impl<T: Transport> GrblDriver<T> {
                     .map_or("no report", |s| s.state.name());
                 return Err(DriverError::Dead(format!(
                     "GRBL did not {} within {} s of {} (last state {st})",
-                    wait.goal, self.config.stop_timeout_s, wait.after
+                    wait.goal, self.config.timeouts.stop_timeout_s, wait.after
                 )));
             }
             if now >= next_query {

@@ -23,108 +23,27 @@
 //! arrival plus `silence_s`), so the link is never taken as up through a silence; the next valid
 //! line is recorded as it says. Malformed lines do not end a silence.
 
-use crate::feed::{Endpoint, Locator};
 use format::{LinkState, LinkStatus};
-use plan::input::{InputError, from_toml as toml_error};
-use serde::Deserialize;
 use serde_json::Value;
 use std::fmt;
 use std::io::{self, Read};
 use std::net::{SocketAddr, UdpSocket};
-use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, SystemTime};
-use toml::Spanned;
 
-/// Default silence bound, s.
-pub const DEFAULT_SILENCE_S: f64 = 1.0;
-/// Longest silence bound accepted, s.
-pub const MAX_SILENCE_S: f64 = 60.0;
-/// Default baud rate of a serial status line.
-pub const DEFAULT_TERMINAL_BAUD: u32 = 115_200;
+pub mod config;
+
+pub use config::{
+    DEFAULT_SILENCE_S, DEFAULT_TERMINAL_BAUD, MAX_SILENCE_S, TerminalConfig, TerminalInput,
+};
+
 /// Longest status line accepted, bytes (a longer one is malformed).
 pub const MAX_LINE_BYTES: usize = 1024;
 /// Capacity of the receiver-to-tick queue, events.
 pub const QUEUE_EVENTS: usize = 1024;
-
-/// Where the status lines come from.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum TerminalInput {
-    /// UDP datagrams received on this address.
-    Udp(SocketAddr),
-    /// A serial port.
-    Serial {
-        /// Device path.
-        port: String,
-        /// Baud rate.
-        baud: u32,
-    },
-}
-
-/// The validated `[terminal]` table.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TerminalConfig {
-    /// Where the status lines come from.
-    pub input: TerminalInput,
-    /// A silence longer than this is [`LinkState::Unknown`], s.
-    pub silence_s: f64,
-}
-
-#[derive(Debug, Deserialize)]
-struct Doc {
-    terminal: Option<Spanned<RawTerminal>>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawTerminal {
-    udp: Option<Spanned<String>>,
-    port: Option<Spanned<String>>,
-    baud: Option<Spanned<i64>>,
-    silence_s: Option<Spanned<f64>>,
-}
-
-impl TerminalConfig {
-    /// Reads the `[terminal]` table of the platform config `text` (read from `file`): `Ok(None)`
-    /// when there is none. Keys: `udp = "IP:PORT"` (listen) or `port` with `baud` (default
-    /// 115200), exactly one; `silence_s` (default 1, 0 < silence_s <= 60). Errors name the
-    /// file, line, column, key and allowed values.
-    pub fn from_toml(file: &Path, text: &str) -> Result<Option<TerminalConfig>, InputError> {
-        let doc: Doc = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
-        let Some(raw) = doc.terminal else {
-            return Ok(None);
-        };
-        let span = raw.span();
-        let raw = raw.into_inner();
-        let at = Locator {
-            file,
-            text,
-            table: "terminal",
-        };
-        let input = match at.endpoint(&raw.udp, &raw.port, &raw.baud, DEFAULT_TERMINAL_BAUD)? {
-            Some(Endpoint::Udp(a)) => TerminalInput::Udp(a),
-            Some(Endpoint::Serial { port, baud }) => TerminalInput::Serial { port, baud },
-            None => {
-                return Err(at.err(
-                    Some(span),
-                    "udp",
-                    "give udp = \"IP:PORT\" (where to listen) or port = \"/dev/...\" with baud",
-                ));
-            }
-        };
-        let silence_s = at.above(
-            &raw.silence_s,
-            "silence_s",
-            DEFAULT_SILENCE_S,
-            0.0,
-            MAX_SILENCE_S,
-        )?;
-        Ok(Some(TerminalConfig { input, silence_s }))
-    }
-}
 
 /// Why a status line was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -854,7 +773,9 @@ pub mod sim {
 mod tests {
     use super::sim::{PointingModel, SimTerminalConfig};
     use super::*;
+    use plan::input::InputError;
     use std::f64::consts::PI;
+    use std::path::Path;
 
     fn cfg(text: &str) -> Result<Option<TerminalConfig>, InputError> {
         TerminalConfig::from_toml(Path::new("p.toml"), text)
