@@ -3,8 +3,15 @@
 //! path and the real binary are tested in the top-level `tests/`.)
 
 use super::*;
+use crate::config::Config;
 use crate::log::{Captured, LogSender};
+use crate::outcome::ExitStatus;
+use crate::sim::Simulation;
+use format::axes::ControllerId;
+use plan::profile::Profile;
 use stepper::clock::ManualClock;
+use stepper::controller::Controller;
+use stepper::driver::NativeDriver;
 use stepper::virtual_controller::{Fault, InMemoryController, InMemoryHandle, VirtualConfig};
 
 type MemoryDriver = NativeDriver<InMemoryController>;
