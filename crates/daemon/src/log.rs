@@ -43,7 +43,7 @@ use mcap::records::MessageHeader;
 use plan::input::InputError;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::io::{self, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -54,9 +54,9 @@ use std::time::{Duration, Instant};
 
 use format::{Level, TickRecord, chain};
 
-/// Longest profile-name part of a log file name, bytes (the rest of a name is 25 bytes; file
-/// systems allow 255).
-pub const MAX_NAME_PART: usize = 64;
+mod name;
+use name::{LogName, publish, safe_name};
+pub use name::{MAX_NAME_PART, utc_stamp};
 
 /// Wall time after which an open chunk is closed and written.
 const CHUNK_WALL_INTERVAL: Duration = Duration::from_millis(500);
@@ -365,129 +365,6 @@ pub struct LogOutcome {
     pub path: PathBuf,
     /// Messages written.
     pub messages: u64,
-}
-
-/// `YYYYmmddTHHMMSSZ` of a Unix time, UTC.
-pub fn utc_stamp(unix_s: u64) -> String {
-    let days = (unix_s / 86_400) as i64;
-    let secs = unix_s % 86_400;
-    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
-        secs / 3600,
-        secs / 60 % 60,
-        secs % 60
-    )
-}
-
-/// The name of a log: directory, stem and the suffix number that made it free.
-#[derive(Debug, Clone)]
-struct LogName {
-    dir: PathBuf,
-    stem: String,
-}
-
-/// Candidate names tried before giving up.
-const MAX_NAMES: u32 = 10_000;
-
-impl LogName {
-    /// `stem`, then `stem-2`, `stem-3`, ...
-    fn candidate(&self, n: u32) -> String {
-        if n <= 1 {
-            self.stem.clone()
-        } else {
-            format!("{}-{n}", self.stem)
-        }
-    }
-
-    fn complete(&self, n: u32) -> PathBuf {
-        self.dir.join(format!("{}.mcap", self.candidate(n)))
-    }
-
-    fn partial(&self, n: u32) -> PathBuf {
-        self.dir.join(format!("{}.mcap.partial", self.candidate(n)))
-    }
-
-    /// Creates the first free `NAME.mcap.partial` (exclusive open) whose `NAME.mcap` does not
-    /// exist either, and takes the advisory lock that marks it as being written.
-    fn create(&self) -> Result<(File, PathBuf), LogError> {
-        for n in 1..=MAX_NAMES {
-            if self.complete(n).exists() {
-                continue;
-            }
-            let path = self.partial(n);
-            match OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(file) => {
-                    // A fresh file nobody else has opened: the lock cannot be held elsewhere;
-                    // if the file system has no locks, recovery cannot tell it is in use.
-                    let _ = file.try_lock();
-                    return Ok((file, path));
-                }
-                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
-                Err(error) => return Err(LogError::Create { path, error }),
-            }
-        }
-        Err(LogError::NoFreeName {
-            stem: self.dir.join(&self.stem),
-            tried: MAX_NAMES,
-        })
-    }
-}
-
-/// Gives `partial` the first free complete name of `name` without ever replacing a file: a hard
-/// link (which fails on an existing name), then the `.partial` name is removed. On a file
-/// system without hard links, a rename to a name checked free just before.
-fn publish(partial: &Path, name: &LogName) -> Result<PathBuf, LogError> {
-    let finish = |error| LogError::Finish {
-        what: "name",
-        path: partial.to_owned(),
-        error,
-    };
-    for n in 1..=MAX_NAMES {
-        let target = name.complete(n);
-        match std::fs::hard_link(partial, &target) {
-            Ok(()) => {
-                std::fs::remove_file(partial).map_err(finish)?;
-                return Ok(target);
-            }
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
-            // No hard links on this file system: rename to a name checked free just before.
-            Err(_) if !target.exists() => {
-                std::fs::rename(partial, &target).map_err(finish)?;
-                return Ok(target);
-            }
-            Err(_) => continue,
-        }
-    }
-    Err(LogError::NoFreeName {
-        stem: name.dir.join(&name.stem),
-        tried: MAX_NAMES,
-    })
-}
-
-/// The profile name as a file-name part: ASCII letters, digits, `-` and `_` (others become
-/// `_`), at most [`MAX_NAME_PART`] bytes.
-fn safe_name(profile_name: &str) -> String {
-    profile_name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .take(MAX_NAME_PART)
-        .collect()
 }
 
 /// An I/O error kind that says the log directory cannot be used as given (bad input, not a
@@ -897,50 +774,8 @@ impl Writer {
     fn run(mut self, rx: Receiver<Queued>) -> Result<(u64, File), LogError> {
         let mut last_deadline_ns = 0;
         while let Ok(msg) = rx.recv() {
-            for tap in &mut self.extras.taps {
-                // Taps see the ticks and the events; the terminal's link records and campaign
-                // segments go to the log only.
-                tap.take(match &msg {
-                    Queued::Tick(r) => Tapped::Tick(r),
-                    Queued::Event {
-                        deadline_ns,
-                        level,
-                        message,
-                    } => Tapped::Event {
-                        deadline_ns: *deadline_ns,
-                        level: *level,
-                        message,
-                    },
-                    Queued::Link(_) | Queued::Segment { .. } => continue,
-                });
-            }
-            let deadline_ns = match msg {
-                Queued::Tick(r) => {
-                    self.write_tick(&r)?;
-                    r.deadline_ns
-                }
-                Queued::Event {
-                    deadline_ns,
-                    level,
-                    message,
-                } => {
-                    let ns = self.start_unix_ns + deadline_ns;
-                    self.put(Topic::Events, ns, &EventMsg::new(ns, level, message))?;
-                    deadline_ns
-                }
-                Queued::Link(msg) => {
-                    self.put(Topic::TerminalLink, msg.arrival_unix_ns, &msg)?;
-                    msg.arrival_unix_ns.saturating_sub(self.start_unix_ns)
-                }
-                Queued::Segment { deadline_ns, msg } => {
-                    self.put(
-                        Topic::CampaignSegment,
-                        self.start_unix_ns + deadline_ns,
-                        &*msg,
-                    )?;
-                    deadline_ns
-                }
-            };
+            self.show_taps(&msg);
+            let deadline_ns = self.write_queued(msg)?;
             last_deadline_ns = last_deadline_ns.max(deadline_ns);
             if self.last_flush_wall.elapsed() >= CHUNK_WALL_INTERVAL
                 || deadline_ns.saturating_sub(self.last_flush_log_ns) >= CHUNK_LOG_INTERVAL_NS
@@ -950,6 +785,65 @@ impl Writer {
                 self.last_flush_log_ns = deadline_ns;
             }
         }
+        self.close(last_deadline_ns)
+    }
+
+    /// Hands `msg` to every tap.
+    fn show_taps(&mut self, msg: &Queued) {
+        for tap in &mut self.extras.taps {
+            // Taps see the ticks and the events; the terminal's link records and campaign
+            // segments go to the log only.
+            tap.take(match msg {
+                Queued::Tick(r) => Tapped::Tick(r),
+                Queued::Event {
+                    deadline_ns,
+                    level,
+                    message,
+                } => Tapped::Event {
+                    deadline_ns: *deadline_ns,
+                    level: *level,
+                    message,
+                },
+                Queued::Link(_) | Queued::Segment { .. } => continue,
+            });
+        }
+    }
+
+    /// Writes `msg`; its deadline, ns since the run's start.
+    fn write_queued(&mut self, msg: Queued) -> Result<u64, LogError> {
+        let deadline_ns = match msg {
+            Queued::Tick(r) => {
+                self.write_tick(&r)?;
+                r.deadline_ns
+            }
+            Queued::Event {
+                deadline_ns,
+                level,
+                message,
+            } => {
+                let ns = self.start_unix_ns + deadline_ns;
+                self.put(Topic::Events, ns, &EventMsg::new(ns, level, message))?;
+                deadline_ns
+            }
+            Queued::Link(msg) => {
+                self.put(Topic::TerminalLink, msg.arrival_unix_ns, &msg)?;
+                msg.arrival_unix_ns.saturating_sub(self.start_unix_ns)
+            }
+            Queued::Segment { deadline_ns, msg } => {
+                self.put(
+                    Topic::CampaignSegment,
+                    self.start_unix_ns + deadline_ns,
+                    &*msg,
+                )?;
+                deadline_ns
+            }
+        };
+        Ok(deadline_ns)
+    }
+
+    /// Closes the log once every sender is gone: the taps' closing notes, the summary and
+    /// footer, then the file committed and synced; the messages written and the file.
+    fn close(mut self, last_deadline_ns: u64) -> Result<(u64, File), LogError> {
         // Every sender is gone, so the taps have seen all there is: their notes (the live
         // view's drops, which the run's summary event, written before, cannot know) close the log.
         let notes: Vec<(Level, String)> = self
