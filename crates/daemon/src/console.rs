@@ -307,13 +307,6 @@ fn run(rx: Receiver<Item>, shared: Arc<Shared>, opts: ConsoleOptions, tty: bool)
             )
         })
     };
-    let clip = |s: String| match std::env::var("COLUMNS")
-        .ok()
-        .and_then(|c| c.parse::<usize>().ok())
-    {
-        Some(c) if c > 1 && s.chars().count() >= c => s.chars().take(c - 1).collect(),
-        _ => s,
-    };
     loop {
         let wait = next.saturating_duration_since(Instant::now());
         let item = match rx.recv_timeout(wait) {
@@ -364,6 +357,23 @@ fn run(rx: Receiver<Item>, shared: Arc<Shared>, opts: ConsoleOptions, tty: bool)
             let _ = err.flush();
         }
     }
+    end(&mut err, &shared, drawn, quiet);
+}
+
+/// `s` cut to fit a terminal `COLUMNS` wide (one column kept free).
+fn clip(s: String) -> String {
+    match std::env::var("COLUMNS")
+        .ok()
+        .and_then(|c| c.parse::<usize>().ok())
+    {
+        Some(c) if c > 1 && s.chars().count() >= c => s.chars().take(c - 1).collect(),
+        _ => s,
+    }
+}
+
+/// The console's last output once the log is closed: the status line ended (`drawn`: one is on
+/// screen) and the lines the console queue dropped, counted.
+fn end(err: &mut std::io::Stderr, shared: &Shared, drawn: bool, quiet: bool) {
     let lost = shared.dropped.load(Ordering::Relaxed);
     let mut out = String::new();
     if drawn {
