@@ -553,8 +553,17 @@ impl BenchReport {
 
     /// The report as a table for a person.
     pub fn to_text(&self) -> String {
-        use std::fmt::Write;
         let mut s = String::new();
+        self.write_header(&mut s);
+        self.write_runs(&mut s);
+        self.write_ratios(&mut s);
+        self.write_notes(&mut s);
+        s
+    }
+
+    /// The report's first lines: rate, runs, config, profile, start, load, realtime.
+    fn write_header(&self, s: &mut String) {
+        use std::fmt::Write;
         let load = |l: &Option<[f64; 3]>| {
             l.map_or("unknown".into(), |[a, b, c]| {
                 format!("{a:.2} {b:.2} {c:.2}")
@@ -594,6 +603,11 @@ impl BenchReport {
         if let Some(w) = &self.realtime.warning {
             let _ = writeln!(s, "warning: {w}");
         }
+    }
+
+    /// One line per run: its deadlines, misses, lateness figures and retransmits.
+    fn write_runs(&self, s: &mut String) {
+        use std::fmt::Write;
         let _ = writeln!(
             s,
             "\nrun  loop     deadlines  missed   p50 us   p99 us  p99.9 us    max us  retransmits"
@@ -614,6 +628,11 @@ impl BenchReport {
                 r.retransmits.map_or("-".into(), |n| n.to_string())
             );
         }
+    }
+
+    /// The other loop's lateness over the bare loop's, pair by pair and by medians.
+    fn write_ratios(&self, s: &mut String) {
+        use std::fmt::Write;
         let show = |r: Option<f64>| r.map_or("-".to_owned(), |v| format!("{v:.2}"));
         let _ = writeln!(
             s,
@@ -646,6 +665,11 @@ impl BenchReport {
             "medians       {:<7} {:<7} {:<7} {:<7}",
             medians[0], medians[1], medians[2], medians[3]
         );
+    }
+
+    /// Daemon runs that did not park, or connected only after retrying.
+    fn write_notes(&self, s: &mut String) {
+        use std::fmt::Write;
         for r in self.of(LoopKind::Daemon) {
             if let Some(e) = r.ending.as_ref().filter(|e| **e != Ending::Parked) {
                 let _ = writeln!(s, "warning: a daemon run ended: {e}");
@@ -654,7 +678,6 @@ impl BenchReport {
                 let _ = writeln!(s, "note: a daemon run connected at attempt {a}");
             }
         }
-        s
     }
 }
 
