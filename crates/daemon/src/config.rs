@@ -29,20 +29,13 @@ struct RawConfig {
     #[serde(default)]
     controllers: crate::controllers::ControllersSection,
     link: Option<crate::controllers::LinkSection>,
-    log: Option<RawLog>,
+    log: Option<crate::log::config::LogSection>,
     realtime: Option<crate::realtime::config::RealtimeSection>,
     feed: Option<Spanned<rig::feed::config::FeedSection>>,
     terminal: Option<Spanned<rig::terminal::config::TerminalSection>>,
     homing: Option<plan::platform::HomingSection>,
     live: Option<crate::live::config::LiveSection>,
     status_interval_s: Option<Spanned<f64>>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawLog {
-    dir: Option<String>,
-    queue_ticks: Option<Spanned<i64>>,
 }
 
 /// The validated platform config.
@@ -134,22 +127,6 @@ impl Config {
             |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, InputError> {
                 plan::input::finite_or(v.as_ref(), default).map_err(|(s, m)| err(s, key, m))
             };
-        let int_in = |v: &Option<Spanned<i64>>,
-                      key: &str,
-                      default: u32,
-                      lo: i64,
-                      hi: i64|
-         -> Result<u32, InputError> {
-            match v {
-                None => Ok(default),
-                Some(s) if (lo..=hi).contains(s.get_ref()) => Ok(*s.get_ref() as u32),
-                Some(s) => Err(err(
-                    s.span(),
-                    key,
-                    format!("{} is out of range: allowed {lo}..={hi}", s.get_ref()),
-                )),
-            }
-        };
 
         let mut c = Config::builtin();
         c.path = Some(path.to_path_buf());
@@ -170,14 +147,7 @@ impl Config {
             c.link = l.resolve(path, text)?;
         }
         if let Some(l) = &raw.log {
-            c.log_dir = l.dir.as_ref().map(PathBuf::from);
-            c.queue_ticks = int_in(
-                &l.queue_ticks,
-                "log.queue_ticks",
-                c.queue_ticks as u32,
-                16,
-                1_000_000,
-            )? as usize;
+            (c.log_dir, c.queue_ticks) = l.resolve(path, text, c.queue_ticks)?;
         }
         c.realtime = crate::realtime::config::parse(raw.realtime.as_ref(), path, text)?;
         c.feed = (raw.feed.as_ref())

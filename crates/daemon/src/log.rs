@@ -54,6 +54,7 @@ use std::time::{Duration, Instant};
 
 use format::{Level, TickRecord, chain};
 
+pub mod config;
 mod name;
 use name::{LogName, publish, safe_name};
 pub use name::{MAX_NAME_PART, utc_stamp};
@@ -340,15 +341,6 @@ impl Captured {
     }
 }
 
-/// The topics whose schema and channel are added when first written: [`Topic::OPTIONAL`] and
-/// each polled controller's [`Topic::CONTROLLER_STATUS`].
-const LAZY_TOPICS: [Topic; 4] = [
-    Topic::OPTIONAL[0],
-    Topic::OPTIONAL[1],
-    Topic::CONTROLLER_STATUS[0],
-    Topic::CONTROLLER_STATUS[1],
-];
-
 /// A running logger: its sender and its thread.
 #[derive(Debug)]
 pub struct Logger {
@@ -623,10 +615,9 @@ impl Seek for ChunkFile {
 struct Writer {
     mcap: mcap::Writer<ChunkFile>,
     path: PathBuf,
-    /// Channel id per topic, indexed by `Topic as usize`.
-    channels: [u16; Topic::ALL.len()],
-    /// Channels of [`LAZY_TOPICS`], added when first written.
-    optional: [Option<u16>; LAZY_TOPICS.len()],
+    /// Channel id per topic ([`Topic::index`]): every run's topics ([`Topic::ALL`]) from the
+    /// start, any other once first written.
+    channels: [Option<u16>; Topic::COUNT],
     start_unix_ns: u64,
     seq: u32,
     messages: u64,
@@ -656,20 +647,20 @@ impl Writer {
             .create(out)
             .map_err(err)?;
         let none = BTreeMap::new();
-        let mut channels = [0u16; Topic::ALL.len()];
+        let mut channels = [None; Topic::COUNT];
         for t in Topic::ALL {
             let schema = mcap
                 .add_schema(t.schema_name(), SCHEMA_ENCODING, &t.schema_bytes())
                 .map_err(err)?;
-            channels[t as usize] = mcap
-                .add_channel(schema, t.name(), MESSAGE_ENCODING, &none)
-                .map_err(err)?;
+            channels[t.index()] = Some(
+                mcap.add_channel(schema, t.name(), MESSAGE_ENCODING, &none)
+                    .map_err(err)?,
+            );
         }
         Ok(Writer {
             mcap,
             path: path.to_owned(),
             channels,
-            optional: [None; LAZY_TOPICS.len()],
             start_unix_ns: info.start_unix_ns,
             seq: 0,
             messages: 0,
@@ -723,12 +714,10 @@ impl Writer {
         Ok(())
     }
 
-    /// The channel of `topic`, adding an optional topic's schema and channel on first use.
+    /// The channel of `topic`, adding its schema and channel on first use (a topic not every
+    /// run writes).
     fn channel(&mut self, topic: Topic) -> Result<u16, LogError> {
-        let Some(i) = LAZY_TOPICS.iter().position(|t| *t == topic) else {
-            return Ok(self.channels[topic as usize]);
-        };
-        if let Some(c) = self.optional[i] {
+        if let Some(c) = self.channels[topic.index()] {
             return Ok(c);
         }
         let schema = self
@@ -739,7 +728,7 @@ impl Writer {
             .mcap
             .add_channel(schema, topic.name(), MESSAGE_ENCODING, &BTreeMap::new())
             .map_err(|e| self.err(e))?;
-        self.optional[i] = Some(c);
+        self.channels[topic.index()] = Some(c);
         Ok(c)
     }
 

@@ -211,6 +211,12 @@ fn phase_names_match_the_lifecycle() {
 
 #[test]
 fn topics_and_levels() {
+    // Every topic once, each with its own index below COUNT (the writer's channel table).
+    let mut seen = [false; Topic::COUNT];
+    for t in Topic::every() {
+        assert!(!std::mem::replace(&mut seen[t.index()], true), "{t}");
+    }
+    assert!(seen.iter().all(|s| *s));
     for t in Topic::ALL
         .into_iter()
         .chain(Topic::OPTIONAL)

@@ -29,8 +29,7 @@ pub enum Topic {
     Events,
     /// `/tf`: [`FrameTransformMsg`](crate::FrameTransformMsg) (`foxglove.FrameTransform`).
     Tf,
-    /// `/platform/scene`: [`SceneUpdateMsg`](crate::SceneUpdateMsg) (`foxglove.SceneUpdate`). (Before the optional
-    /// topics: the log indexes its channels by `Topic as usize` over [`Topic::ALL`].)
+    /// `/platform/scene`: [`SceneUpdateMsg`](crate::SceneUpdateMsg) (`foxglove.SceneUpdate`).
     Scene,
     /// `/terminal/link`: [`LinkStatus`](crate::LinkStatus) (only with a `[terminal]`).
     TerminalLink,
@@ -65,6 +64,23 @@ impl Topic {
     /// channels are added with the first report.
     pub const CONTROLLER_STATUS: [Topic; 2] = [Topic::ControllerAStatus, Topic::ControllerBStatus];
 
+    /// How many topics there are: [`Topic::index`] is below it.
+    pub const COUNT: usize =
+        Topic::ALL.len() + Topic::OPTIONAL.len() + Topic::CONTROLLER_STATUS.len();
+
+    /// Every topic: [`Topic::ALL`], then [`Topic::OPTIONAL`], then [`Topic::CONTROLLER_STATUS`].
+    pub fn every() -> impl Iterator<Item = Topic> {
+        Topic::ALL
+            .into_iter()
+            .chain(Topic::OPTIONAL)
+            .chain(Topic::CONTROLLER_STATUS)
+    }
+
+    /// Its place among the [`Topic::COUNT`] topics (a table indexed by topic).
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
     /// The status topic of controller `c`.
     pub fn controller_status(c: ControllerId) -> Topic {
         Topic::CONTROLLER_STATUS[c.index()]
@@ -91,11 +107,7 @@ impl Topic {
 
     /// The topic with that name.
     pub fn from_name(name: &str) -> Option<Topic> {
-        Topic::ALL
-            .into_iter()
-            .chain(Topic::OPTIONAL)
-            .chain(Topic::CONTROLLER_STATUS)
-            .find(|t| t.name() == name)
+        Topic::every().find(|t| t.name() == name)
     }
 
     /// The name of its schema record.
