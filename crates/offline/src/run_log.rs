@@ -140,47 +140,7 @@ pub fn read_log(bytes: &[u8]) -> std::result::Result<RunLog, mcap::McapError> {
                     log.undecoded += 1;
                     continue;
                 };
-                let t = header.log_time;
-                let row = || TickRow {
-                    log_ns: t,
-                    ..TickRow::default()
-                };
-                match message {
-                    Message::ShipMotion(m) => {
-                        rows.entry(t).or_insert_with(row).ship = Some(m.position());
-                    }
-                    Message::PlatformTarget(m) => {
-                        let r = rows.entry(t).or_insert_with(row);
-                        r.target = Some(m.axes.0.map(|_, a| a.position).0);
-                        r.phase = Some(m.phase);
-                    }
-                    Message::PlatformCommand(m) => {
-                        let r = rows.entry(t).or_insert_with(row);
-                        r.command = Some(m.axes.0.map(|_, a| a.position).0);
-                        r.limiting = m.axes.0.map(|_, a| a.limiting).0;
-                    }
-                    Message::PlatformFeedback(m) => {
-                        rows.entry(t).or_insert_with(row).feedback =
-                            Some(m.axes.0.map(|_, a| a.position).0);
-                    }
-                    Message::Tick(m) => {
-                        let r = rows.entry(t).or_insert_with(row);
-                        r.wake_jitter_ns = Some(m.wake_jitter_ns);
-                        r.compute_ns = Some(m.compute_ns);
-                        r.missed_ticks = Some(m.missed_ticks);
-                    }
-                    Message::Event(e) => log.events.push(Event {
-                        log_ns: t,
-                        level: e.level,
-                        message: e.message,
-                    }),
-                    Message::TerminalLink(m) => log.links.push((t, m)),
-                    Message::CampaignSegment(m) => log.segments.push((t, m)),
-                    Message::ControllerStatus(c, m) => {
-                        log.controller_status[c.index()].push(*m);
-                    }
-                    Message::TerminalMotion(_) | Message::Tf(_) | Message::Scene(_) => {}
-                }
+                add_message(&mut log, &mut rows, header.log_time, message);
             }
             _ => {}
         }
@@ -196,4 +156,48 @@ pub fn read_log(bytes: &[u8]) -> std::result::Result<RunLog, mcap::McapError> {
     // last one partial).
     log.ticks = rows.into_values().collect();
     Ok(log)
+}
+
+/// Files one decoded message logged at `t` (log time, ns): a tick's part into its row of `rows`,
+/// anything else into `log`.
+fn add_message(log: &mut RunLog, rows: &mut BTreeMap<u64, TickRow>, t: u64, message: Message) {
+    let row = || TickRow {
+        log_ns: t,
+        ..TickRow::default()
+    };
+    match message {
+        Message::ShipMotion(m) => {
+            rows.entry(t).or_insert_with(row).ship = Some(m.position());
+        }
+        Message::PlatformTarget(m) => {
+            let r = rows.entry(t).or_insert_with(row);
+            r.target = Some(m.axes.0.map(|_, a| a.position).0);
+            r.phase = Some(m.phase);
+        }
+        Message::PlatformCommand(m) => {
+            let r = rows.entry(t).or_insert_with(row);
+            r.command = Some(m.axes.0.map(|_, a| a.position).0);
+            r.limiting = m.axes.0.map(|_, a| a.limiting).0;
+        }
+        Message::PlatformFeedback(m) => {
+            rows.entry(t).or_insert_with(row).feedback = Some(m.axes.0.map(|_, a| a.position).0);
+        }
+        Message::Tick(m) => {
+            let r = rows.entry(t).or_insert_with(row);
+            r.wake_jitter_ns = Some(m.wake_jitter_ns);
+            r.compute_ns = Some(m.compute_ns);
+            r.missed_ticks = Some(m.missed_ticks);
+        }
+        Message::Event(e) => log.events.push(Event {
+            log_ns: t,
+            level: e.level,
+            message: e.message,
+        }),
+        Message::TerminalLink(m) => log.links.push((t, m)),
+        Message::CampaignSegment(m) => log.segments.push((t, m)),
+        Message::ControllerStatus(c, m) => {
+            log.controller_status[c.index()].push(*m);
+        }
+        Message::TerminalMotion(_) | Message::Tf(_) | Message::Scene(_) => {}
+    }
 }
