@@ -458,23 +458,7 @@ pub fn fig6_to_9(base: &Profile) -> Result<[Figure; 4]> {
 
 /// [`fig6_to_9`] with each grade's wind speed from `table`.
 pub fn fig6_to_9_in(base: &Profile, table: GradeTable) -> Result<[Figure; 4]> {
-    let platform = plan::platform::Platform::builtin();
-    let by_wind = sweep_on(
-        base,
-        &platform,
-        table,
-        &(1..=12).collect::<Vec<_>>(),
-        &[FIG67_SPEED_GRADE],
-        false,
-    )?;
-    let by_speed = sweep_on(
-        base,
-        &platform,
-        table,
-        &[FIG89_WIND_GRADE],
-        &(1..=5).collect::<Vec<_>>(),
-        false,
-    )?;
+    let (by_wind, by_speed) = fig6_to_9_sweeps(base, table)?;
     let kmh67 = wave::grades::ship_speed_of_grade_mps(FIG67_SPEED_GRADE)? * 3.6;
     let u89 = table.wind_speed_mps(FIG89_WIND_GRADE)?;
     let wind_label = format!(
@@ -493,42 +477,8 @@ pub fn fig6_to_9_in(base: &Profile, table: GradeTable) -> Result<[Figure; 4]> {
         base.model.seed + MODEL_REALISATIONS as u64 - 1
     );
     let sway = Dof::Sway.index() + 1;
-    let fig = |stem,
-               title: String,
-               x_label: &str,
-               x_name: &str,
-               y_label: &str,
-               x: &Vec<f64>,
-               cols: Vec<Column>,
-               params: String,
-               shows: &str| {
-        // Small amplitudes read better in mm than in metres with many decimals.
-        let top = cols
-            .iter()
-            .filter(|c| !c.label.is_empty())
-            .flat_map(|c| c.values.iter().copied())
-            .fold(0.0, f64::max);
-        let (y_scale, unit) = if top < MM_BELOW_M {
-            (1000.0, "mm")
-        } else {
-            (1.0, "m")
-        };
-        Figure {
-            stem,
-            title,
-            x_label: x_label.into(),
-            x_name: x_name.into(),
-            y_label: format!("{y_label} ({unit})"),
-            x: x.clone(),
-            columns: cols,
-            markers: true,
-            y_scale,
-            params,
-            shows: shows.into(),
-        }
-    };
     Ok([
-        fig(
+        amplitude_figure(
             "fig6",
             format!("Fig. 6  Average wave amplitude against wind speed, ship {kmh67:.0} km/h"),
             &wind_label,
@@ -542,7 +492,7 @@ pub fn fig6_to_9_in(base: &Profile, table: GradeTable) -> Result<[Figure; 4]> {
             ),
             "how the wave the ship meets grows with the wind: steeply, because the band 0.05-0.40 rad/s holds little of the sea's energy until the spectral peak 2.77 / U rad/s comes near it (grade 7 and up); below grade 5 the band-limited sea is almost still. The average amplitude sits on the Rayleigh value; a little above it at low wind, where a few bins at the band's top carry the energy, a little below it in a gale, where the broader band has riding waves.",
         ),
-        fig(
+        amplitude_figure(
             "fig7",
             format!("Fig. 7  Average sway amplitude against wind speed, ship {kmh67:.0} km/h"),
             &wind_label,
@@ -553,7 +503,7 @@ pub fn fig6_to_9_in(base: &Profile, table: GradeTable) -> Result<[Figure; 4]> {
             format!("as Fig. 6; {}", response_text(base, Dof::Sway)),
             "the sway the wave drives, following the wave amplitude through the sway transfer function.",
         ),
-        fig(
+        amplitude_figure(
             "fig8",
             format!(
                 "Fig. 8  Average wave amplitude against ship speed, wind grade {FIG89_WIND_GRADE} (U = {u89} m/s)"
@@ -568,7 +518,7 @@ pub fn fig6_to_9_in(base: &Profile, table: GradeTable) -> Result<[Figure; 4]> {
             ),
             "a faster ship meets a wave of smaller amplitude in the paper's encounter model (eq. 13 divides S_b by 1 + 2 w V / g).",
         ),
-        fig(
+        amplitude_figure(
             "fig9",
             format!(
                 "Fig. 9  Average sway amplitude against ship speed, wind grade {FIG89_WIND_GRADE} (U = {u89} m/s)"
@@ -582,6 +532,67 @@ pub fn fig6_to_9_in(base: &Profile, table: GradeTable) -> Result<[Figure; 4]> {
             "the sway falls with ship speed as the wave it meets does.",
         ),
     ])
+}
+
+/// The sweep rows of Figs. 6-9 on the built-in platform: by wind grade (1-12, ship speed grade
+/// [`FIG67_SPEED_GRADE`]), then by ship speed grade (1-5, wind grade [`FIG89_WIND_GRADE`]).
+fn fig6_to_9_sweeps(base: &Profile, table: GradeTable) -> Result<(Vec<SweepRow>, Vec<SweepRow>)> {
+    let platform = plan::platform::Platform::builtin();
+    let by_wind = sweep_on(
+        base,
+        &platform,
+        table,
+        &(1..=12).collect::<Vec<_>>(),
+        &[FIG67_SPEED_GRADE],
+        false,
+    )?;
+    let by_speed = sweep_on(
+        base,
+        &platform,
+        table,
+        &[FIG89_WIND_GRADE],
+        &(1..=5).collect::<Vec<_>>(),
+        false,
+    )?;
+    Ok((by_wind, by_speed))
+}
+
+/// One of Figs. 6-9: amplitude columns against `x`, drawn in mm when they are small.
+fn amplitude_figure(
+    stem: &'static str,
+    title: String,
+    x_label: &str,
+    x_name: &str,
+    y_label: &str,
+    x: &[f64],
+    cols: Vec<Column>,
+    params: String,
+    shows: &str,
+) -> Figure {
+    // Small amplitudes read better in mm than in metres with many decimals.
+    let top = cols
+        .iter()
+        .filter(|c| !c.label.is_empty())
+        .flat_map(|c| c.values.iter().copied())
+        .fold(0.0, f64::max);
+    let (y_scale, unit) = if top < MM_BELOW_M {
+        (1000.0, "mm")
+    } else {
+        (1.0, "m")
+    };
+    Figure {
+        stem,
+        title,
+        x_label: x_label.into(),
+        x_name: x_name.into(),
+        y_label: format!("{y_label} ({unit})"),
+        x: x.to_vec(),
+        columns: cols,
+        markers: true,
+        y_scale,
+        params,
+        shows: shows.into(),
+    }
 }
 
 /// All figures, in order: fig2, fig4a, fig4b, fig5a, fig5b, fig6, fig7, fig8, fig9, with the
