@@ -5,6 +5,7 @@
 //! system font is needed.
 
 use crate::{OfflineError, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -440,41 +441,7 @@ fn draw_chart<'a>(
         }
     }
     for l in &chart.lines {
-        let pts: Vec<(f64, f64)> = l
-            .points
-            .iter()
-            .filter(|(x, _)| chart.x_in(*x))
-            .filter_map(|&(x, y)| chart.y_of(y).map(|y| (x, y.max(y0))))
-            .collect();
-        let style = ShapeStyle::from(&l.color).stroke_width(2);
-        // A solid curve is drawn segment by segment: plotters joins the segments of one wide
-        // path with mitres, and a noisy curve's sharp turns would throw spikes far outside
-        // the plot area.
-        let anno = if l.dashed {
-            c.draw_series(DashedLineSeries::new(pts.clone(), 10, 6, style))?
-        } else {
-            c.draw_series(
-                pts.windows(2)
-                    .map(|s| PathElement::new(vec![s[0], s[1]], style)),
-            )?
-        };
-        if !l.label.is_empty() {
-            labelled = true;
-            let color = l.color;
-            let dashed = l.dashed;
-            anno.label(l.label.as_str()).legend(move |(x, y)| {
-                let style = ShapeStyle::from(&color).stroke_width(2);
-                if dashed {
-                    PathElement::new(vec![(x, y), (x + 8, y)], style)
-                } else {
-                    PathElement::new(vec![(x, y), (x + 20, y)], style)
-                }
-            });
-        }
-        if l.markers {
-            let color = l.color;
-            c.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
-        }
+        draw_line(&mut c, chart, l, y0, &mut labelled)?;
     }
     if labelled {
         let pos = match legend {
@@ -489,6 +456,53 @@ fn draw_chart<'a>(
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()?;
+    }
+    Ok(())
+}
+
+/// Draws one curve `l` of `chart` on `c`: its points within the x range, floored at `y0`, its
+/// legend entry (then `labelled` is set) and its markers.
+fn draw_line<'a>(
+    c: &mut ChartContext<'_, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    chart: &Chart,
+    l: &Line,
+    y0: f64,
+    labelled: &mut bool,
+) -> std::result::Result<(), AreaError<'a>> {
+    let pts: Vec<(f64, f64)> = l
+        .points
+        .iter()
+        .filter(|(x, _)| chart.x_in(*x))
+        .filter_map(|&(x, y)| chart.y_of(y).map(|y| (x, y.max(y0))))
+        .collect();
+    let style = ShapeStyle::from(&l.color).stroke_width(2);
+    // A solid curve is drawn segment by segment: plotters joins the segments of one wide
+    // path with mitres, and a noisy curve's sharp turns would throw spikes far outside
+    // the plot area.
+    let anno = if l.dashed {
+        c.draw_series(DashedLineSeries::new(pts.clone(), 10, 6, style))?
+    } else {
+        c.draw_series(
+            pts.windows(2)
+                .map(|s| PathElement::new(vec![s[0], s[1]], style)),
+        )?
+    };
+    if !l.label.is_empty() {
+        *labelled = true;
+        let color = l.color;
+        let dashed = l.dashed;
+        anno.label(l.label.as_str()).legend(move |(x, y)| {
+            let style = ShapeStyle::from(&color).stroke_width(2);
+            if dashed {
+                PathElement::new(vec![(x, y), (x + 8, y)], style)
+            } else {
+                PathElement::new(vec![(x, y), (x + 20, y)], style)
+            }
+        });
+    }
+    if l.markers {
+        let color = l.color;
+        c.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
     }
     Ok(())
 }
