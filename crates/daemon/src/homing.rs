@@ -4,8 +4,8 @@
 //! places at the axis's `travel_min` (the switch is the lower travel end). After homing the
 //! counter means `travel_min`, so move-to-start no longer trusts a counter from power-up.
 //!
-//! The config part (`plan::platform::AxisHoming`, [`HomingConfig`]) is `plan`'s ([axes] and
-//! [homing] of the platform config); [`Homing`] is what
+//! The config part (`plan::platform::AxisHoming`, [`HomingConfig`]) is `plan`'s (`[axes]` and
+//! `[homing]` of the platform config); [`Homing`] is what
 //! setup derives (rates in microsteps/s, the home position, the timeout); [`HomingRun`] is the
 //! runner's progress through the phase, a pure function of the replies.
 

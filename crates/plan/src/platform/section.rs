@@ -137,7 +137,7 @@ impl HomeMode {
 pub struct AxisHoming {
     /// How it is homed.
     pub mode: HomeMode,
-    /// Homing speed, m/s or rad/s (None: [`DEFAULT_HOME_SPEED_SHARE`] of the speed limit).
+    /// Homing speed, m/s or rad/s (None: the daemon's `homing::DEFAULT_HOME_SPEED_SHARE` of the speed limit).
     pub speed_m_or_rad_per_s: Option<f64>,
 }
 
@@ -146,7 +146,7 @@ pub struct AxisHoming {
 pub struct HomingConfig {
     /// Level, lift, swing, rotary.
     pub axes: [AxisHoming; 4],
-    /// `[homing] timeout_s` (None: [`default_timeout`]).
+    /// `[homing] timeout_s` (None: the daemon's `homing::default_timeout`).
     pub timeout_s: Option<f64>,
 }
 

@@ -1,5 +1,5 @@
 //! The `[feed]` table of the platform config: [`FeedConfig`] and its parsing, the sentences, the
-//! source and the noise; [`Locator`] and [`Endpoint`], the located-error helpers and the
+//! source and the noise; `Locator` and `Endpoint`, the located-error helpers and the
 //! endpoint shape `[terminal]` shares.
 
 use plan::input::{InputError, from_toml as toml_error};

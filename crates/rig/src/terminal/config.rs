@@ -33,7 +33,7 @@ pub enum TerminalInput {
 pub struct TerminalConfig {
     /// Where the status lines come from.
     pub input: TerminalInput,
-    /// A silence longer than this is [`LinkState::Unknown`], s.
+    /// A silence longer than this is [`format::LinkState::Unknown`], s.
     pub silence_s: f64,
 }
 

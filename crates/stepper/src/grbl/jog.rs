@@ -105,7 +105,7 @@ impl<T: Transport> GrblDriver<T> {
     /// is idle again is refused with `error:8` (protocol.c, jog.c). What GRBL then executes is
     /// the jog segments it had already accepted, so the stream is held, not faulted, until a
     /// later report shows Idle or Jog with every line answered; past
-    /// [`GrblConfig::stop_timeout_s`] it is a fault (`check_dry_restart`).
+    /// [`GrblTimeouts::stop_timeout_s`](super::GrblTimeouts::stop_timeout_s) it is a fault (`check_dry_restart`).
     pub(super) fn on_dry_restart(&mut self) {
         self.counters.segments_refused += 1;
         if self.stream.dry_restart.is_none() {

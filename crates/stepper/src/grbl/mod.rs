@@ -58,7 +58,7 @@
 //! the last accepted target, [`DROPPED_SHORT_USTEPS`]), a banner in mid-run (the board reset
 //! itself). Not a fault: `error:8` to a jog segment, where GRBL's
 //! planner ran dry as the segment arrived and it runs its queue as a cycle; the stream is held
-//! until GRBL is idle again (a dry restart, bounded by [`GrblConfig::stop_timeout_s`]); and one
+//! until GRBL is idle again (a dry restart, bounded by [`GrblTimeouts::stop_timeout_s`]); and one
 //! refused jog segment between two answered ones, a line garbled on the way
 //! ([`REFUSED_IN_A_ROW_FAULT`]).
 

@@ -24,10 +24,10 @@ pub(super) struct SettleWait {
 impl<T: Transport> GrblDriver<T> {
     /// The wait of a stop or a disable: polls `?` every `wait.poll_s` and reads what arrives
     /// until `settled(self, a report came in this round)` says GRBL got there, or faults after
-    /// [`GrblConfig::stop_timeout_s`]. An `ALARM:N` ends the wait as a fault; `error:N` does
+    /// [`GrblTimeouts::stop_timeout_s`]. An `ALARM:N` ends the wait as a fault; `error:N` does
     /// too where `wait.refused` names the command it would answer.
     ///
-    /// [`GrblConfig::stop_timeout_s`]: super::GrblConfig::stop_timeout_s
+    /// [`GrblTimeouts::stop_timeout_s`]: super::GrblTimeouts::stop_timeout_s
     pub(super) fn settle(
         &mut self,
         wait: &SettleWait,
