@@ -1,6 +1,9 @@
 //! Terminal kinematics: turns the ship's 6-DOF motion into the laser terminal's motion and the
 //! four axis targets of the motion platform (paper eqs. 18-25, design sections 4 and 5).
 //!
+//! **Depends on** `wave` for its types only; never on `stepper` or any crate above it, and it
+//! never does I/O, reads a clock or allocates per tick.
+//!
 //! # Overview
 //!
 //! Data flows one way, and only the fit runs before the start:

@@ -1,6 +1,9 @@
 //! Stepper axes, microstep planner, controller wire protocol, serial transport and virtual
 //! controller: the part of `platformd` that moves metal (design sections 5 and 6).
 //!
+//! **Depends on** none of the workspace's crates; it reaches a controller only through its
+//! transport, and never touches files, signals or a log.
+//!
 //! # Overview
 //! - [`axis`]: an [`axis::AxisConfig`] per axis (SI: m or rad, s) and the paper's platform
 //!   ([`axis::paper_platform`]); [`axis::AxisConfig::validate`] gives an [`axis::Axis`] that

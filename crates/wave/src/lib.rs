@@ -3,6 +3,9 @@
 //! synthesis. Deterministic: the same [`ModelConfig`] (seed included) gives bit-identical
 //! components everywhere.
 //!
+//! **Depends on** none of the workspace's crates (rustfft, rand_chacha and pulp only); it never
+//! does I/O, reads a clock or allocates per tick.
+//!
 //! # Overview
 //!
 //! A [`ModelConfig`] (spectrum, band, ship speed and heading, encounter mode, one [`DofModel`]
