@@ -171,3 +171,56 @@ fn recover_refuses_bad_input_with_exit_2() {
         ["empty.mcap.partial", "junk.mcap.partial", "taken.mcap"]
     );
 }
+
+// Both controllers on one port (issue 25, point 8): refused at the config, exit 2, naming both
+// keys, and no log written; before, the run got as far as opening the second port ("Unable to
+// acquire exclusive lock", exit 3) and left a log `report` refuses. Also the same device under
+// two names (a symlink, as /dev/serial/by-id gives), and the built-in b port taken by a.
+#[test]
+fn two_controllers_on_one_port_are_refused_naming_both_keys() {
+    let dir = temp_dir("cli_one_port");
+    let device = dir.join("ttyUSB0");
+    std::fs::write(&device, "").expect("device stand-in");
+    let link = dir.join("by-id-link");
+    std::os::unix::fs::symlink(&device, &link).expect("symlink");
+    let (d, l) = (device.display(), link.display());
+    for (name, text, says) in [
+        (
+            "same",
+            format!("[controllers.a]\nport = \"{d}\"\n[controllers.b]\nport = \"{d}\"\n"),
+            "the same port as controllers.a.port",
+        ),
+        (
+            "linked",
+            format!("[controllers.a]\nport = \"{d}\"\n[controllers.b]\nport = \"{l}\"\n"),
+            "the same device as controllers.a.port",
+        ),
+        (
+            "builtin-b",
+            "[controllers.a]\nport = \"/dev/ttyUSB1\"\n".to_owned(),
+            "the same port as controllers.b.port",
+        ),
+    ] {
+        let config = dir.join(format!("{name}.toml"));
+        std::fs::write(&config, text).expect("config");
+        let logs = dir.join(format!("logs-{name}"));
+        let out = platformd(&[
+            "--profile",
+            "configs/storm.toml",
+            "--config",
+            config.to_str().unwrap_or_default(),
+            "--log-dir",
+            logs.to_str().unwrap_or_default(),
+            "--duration-s",
+            "1",
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        assert!(stderr.contains(says), "{name}: {stderr}");
+        assert!(
+            stderr.contains("controllers.a.port") && stderr.contains("controllers.b.port"),
+            "{name}: {stderr}"
+        );
+        assert!(!logs.exists(), "{name}: a log directory was made");
+    }
+}

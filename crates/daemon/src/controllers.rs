@@ -222,8 +222,50 @@ impl ControllersSection {
             }
             ports[i].driver = parse_driver(&l, key, i, r)?;
         }
-
+        self.check_distinct(&l, &ports)?;
         Ok(ports)
+    }
+
+    /// Both controllers on one port would fight over it (the second open fails on the first's
+    /// exclusive lock, after a log was started): refused here, naming both keys. The same path,
+    /// or two paths to the same device (a `/dev/serial/by-id` link and its `/dev/ttyUSB*`).
+    fn check_distinct(
+        &self,
+        l: &Located<'_>,
+        ports: &[ControllerPort; 2],
+    ) -> Result<(), InputError> {
+        let [a, b] = [&ports[0].port, &ports[1].port];
+        let same_device = || match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        };
+        if a != b && !same_device() {
+            return Ok(());
+        }
+        let span =
+            |c: &Option<RawController>| c.as_ref().and_then(|r| r.port.as_ref()).map(|p| p.span());
+        let (key, at, other) = match span(&self.b) {
+            Some(s) => ("controllers.b.port", s, "controllers.a.port"),
+            None => (
+                "controllers.a.port",
+                span(&self.a).unwrap_or_default(),
+                "controllers.b.port",
+            ),
+        };
+        let what = if a == b {
+            "the same port"
+        } else {
+            "the same device"
+        };
+        Err(l.err(
+            at,
+            key,
+            format!(
+                "\"{}\" is {what} as {other} (\"{}\"): each controller needs its own port",
+                if key.ends_with("b.port") { b } else { a },
+                if key.ends_with("b.port") { a } else { b }
+            ),
+        ))
     }
 }
 
