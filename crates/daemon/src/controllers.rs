@@ -4,7 +4,7 @@
 //! The config reads the file once and hands this section here; its validation and its located
 //! errors are this module's.
 
-use plan::input::{InputError, int_in_or};
+use plan::input::{InputError, Located, int_in_or};
 use serde::Deserialize;
 use std::path::Path;
 use std::time::Duration;
@@ -82,7 +82,7 @@ impl Default for LinkSettings {
 impl LinkSection {
     /// The settings: the defaults with this section's keys.
     pub fn resolve(&self, path: &Path, text: &str) -> Result<LinkSettings, InputError> {
-        let l = Located { path, text };
+        let l = Located::new(path, text);
         let d = LinkSettings::default();
         let int = |v: &Option<Spanned<i64>>, key: &str, default: u32, lo: i64, hi: i64| {
             int_in_or(v.as_ref(), default, lo, hi).map_err(|(s, m)| l.err(s, key, m))
@@ -172,22 +172,10 @@ impl ControllerPort {
     }
 }
 
-/// Where a section came from, for located errors.
-struct Located<'a> {
-    path: &'a Path,
-    text: &'a str,
-}
-
-impl Located<'_> {
-    fn err(&self, s: std::ops::Range<usize>, key: &str, msg: String) -> InputError {
-        InputError::at(self.path, self.text, Some(s), Some(key), msg)
-    }
-}
-
 impl ControllersSection {
     /// Both ports: the built-in ones (`/dev/ttyUSB0`, `/dev/ttyUSB1`) with this section's keys.
     pub fn resolve(&self, path: &Path, text: &str) -> Result<[ControllerPort; 2], InputError> {
-        let l = Located { path, text };
+        let l = Located::new(path, text);
         let mut ports = [
             ControllerPort::builtin("/dev/ttyUSB0"),
             ControllerPort::builtin("/dev/ttyUSB1"),

@@ -4,6 +4,8 @@
 use std::fmt;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
+use stepper::axis::MicrostepDivision;
+use toml::Spanned;
 
 /// A bad command-line value (exit status 2); it names the option, not a file.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -182,6 +184,70 @@ pub fn int_in_or(
             s.span(),
             format!("{} is out of range: allowed {lo}..={hi}", s.get_ref()),
         )),
+    }
+}
+
+/// Where a section came from, for located errors and the range checks every key shares.
+pub struct Located<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl<'a> Located<'a> {
+    /// Errors in `text`, read from `path`.
+    pub fn new(path: &'a Path, text: &'a str) -> Located<'a> {
+        Located { path, text }
+    }
+
+    /// The error at span `s` of key `key` (dotted, from the file's root).
+    pub fn err(&self, s: Range<usize>, key: &str, msg: String) -> InputError {
+        InputError::at(self.path, self.text, Some(s), Some(key), msg)
+    }
+
+    /// An optional number > 0, or `default` when absent ([`positive_or`]).
+    pub fn positive(
+        &self,
+        v: &Option<Spanned<f64>>,
+        key: &str,
+        default: f64,
+    ) -> Result<f64, InputError> {
+        positive_or(v.as_ref(), default).map_err(|(s, m)| self.err(s, key, m))
+    }
+
+    /// An optional finite number, or `default` when absent ([`finite_or`]).
+    pub fn finite(
+        &self,
+        v: &Option<Spanned<f64>>,
+        key: &str,
+        default: f64,
+    ) -> Result<f64, InputError> {
+        finite_or(v.as_ref(), default).map_err(|(s, m)| self.err(s, key, m))
+    }
+
+    /// An optional microstep division, one of the drivers' ([`MicrostepDivision`]).
+    pub fn division(
+        &self,
+        v: &Option<Spanned<i64>>,
+        key: &str,
+        default: MicrostepDivision,
+    ) -> Result<MicrostepDivision, InputError> {
+        match v {
+            None => Ok(default),
+            Some(s) => u32::try_from(*s.get_ref())
+                .ok()
+                .and_then(|d| MicrostepDivision::new(d).ok())
+                .ok_or_else(|| {
+                    self.err(
+                        s.span(),
+                        key,
+                        format!(
+                            "{} is not allowed: one of {}",
+                            s.get_ref(),
+                            MicrostepDivision::allowed_text()
+                        ),
+                    )
+                }),
+        }
     }
 }
 

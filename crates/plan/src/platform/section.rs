@@ -5,11 +5,11 @@
 //! column, key, allowed range).
 
 use super::Platform;
-use crate::input::{InputError, finite_or, positive_or};
+use crate::input::{InputError, Located};
 use serde::Deserialize;
 use std::ops::Range;
 use std::path::Path;
-use stepper::axis::{AxisConfig, MicrostepDivision, Transmission};
+use stepper::axis::{AxisConfig, Transmission};
 use toml::Spanned;
 
 /// `[homing]` of the platform config.
@@ -168,56 +168,6 @@ impl HomingConfig {
     }
 }
 
-/// Where a section came from, for located errors and the range checks every key shares.
-struct Located<'a> {
-    path: &'a Path,
-    text: &'a str,
-}
-
-impl Located<'_> {
-    fn err(&self, s: Range<usize>, key: &str, msg: String) -> InputError {
-        InputError::at(self.path, self.text, Some(s), Some(key), msg)
-    }
-
-    fn positive(
-        &self,
-        v: &Option<Spanned<f64>>,
-        key: &str,
-        default: f64,
-    ) -> Result<f64, InputError> {
-        positive_or(v.as_ref(), default).map_err(|(s, m)| self.err(s, key, m))
-    }
-
-    fn finite(&self, v: &Option<Spanned<f64>>, key: &str, default: f64) -> Result<f64, InputError> {
-        finite_or(v.as_ref(), default).map_err(|(s, m)| self.err(s, key, m))
-    }
-
-    fn division(
-        &self,
-        v: &Option<Spanned<i64>>,
-        key: &str,
-        default: MicrostepDivision,
-    ) -> Result<MicrostepDivision, InputError> {
-        match v {
-            None => Ok(default),
-            Some(s) => u32::try_from(*s.get_ref())
-                .ok()
-                .and_then(|d| MicrostepDivision::new(d).ok())
-                .ok_or_else(|| {
-                    self.err(
-                        s.span(),
-                        key,
-                        format!(
-                            "{} is not allowed: one of {}",
-                            s.get_ref(),
-                            MicrostepDivision::allowed_text()
-                        ),
-                    )
-                }),
-        }
-    }
-}
-
 /// An axis's homing keys as given: `home`, `home_speed_*`, that key's name and the factor to SI.
 type HomeKeys<'a> = (
     &'a Option<Spanned<String>>,
@@ -239,7 +189,7 @@ impl AxesSection {
         text: &str,
         homing: Option<&HomingSection>,
     ) -> Result<(Platform, HomingConfig), InputError> {
-        let l = Located { path, text };
+        let l = Located::new(path, text);
         let mut platform = Platform::builtin();
         let mut config = HomingConfig::builtin(platform.axes.clone().map(|a| a.continuous));
         let overrides = [
