@@ -3,6 +3,7 @@
 
 use crate::axes::ControllerId;
 use crate::link::LinkStatus;
+use crate::measured::MeasuredMsg;
 use crate::msg::*;
 use crate::record::TickRecord;
 use crate::topic::Topic;
@@ -102,6 +103,8 @@ pub enum Message {
     TerminalLink(LinkStatus),
     /// `/campaign/segment`.
     CampaignSegment(CampaignSegmentMsg),
+    /// `/platform/measured`.
+    PlatformMeasured(Box<MeasuredMsg>),
     /// `/controller/a/status` or `/controller/b/status`, with its controller (boxed: the
     /// largest message by far, and the rarest).
     ControllerStatus(ControllerId, Box<ControllerStatusMsg>),
@@ -124,6 +127,7 @@ impl Message {
             Topic::Tf => Message::Tf(serde_json::from_slice(data)?),
             Topic::TerminalLink => Message::TerminalLink(serde_json::from_slice(data)?),
             Topic::CampaignSegment => Message::CampaignSegment(serde_json::from_slice(data)?),
+            Topic::PlatformMeasured => Message::PlatformMeasured(serde_json::from_slice(data)?),
             Topic::ControllerAStatus => {
                 Message::ControllerStatus(ControllerId::A, Box::new(serde_json::from_slice(data)?))
             }
@@ -147,6 +151,7 @@ impl Message {
             Message::Tf(_) => Topic::Tf,
             Message::TerminalLink(_) => Topic::TerminalLink,
             Message::CampaignSegment(_) => Topic::CampaignSegment,
+            Message::PlatformMeasured(_) => Topic::PlatformMeasured,
             Message::ControllerStatus(c, _) => Topic::controller_status(*c),
             Message::Scene(_) => Topic::Scene,
         }

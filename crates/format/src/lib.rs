@@ -29,10 +29,11 @@
 //! | `/platform/scene` | `foxglove.SceneUpdate` | [`SceneUpdateMsg`] | the platform as a 3D model posed from the feedback ([`scene`]), one per tick |
 //! | `/terminal/link` | `platformd.TerminalLink` | [`LinkStatus`] | the terminal's link status as it arrived (only with a `[terminal]`) |
 //! | `/campaign/segment` | `platformd.CampaignSegment` | [`CampaignSegmentMsg`] | a campaign segment's start or end (only in a campaign) |
+//! | `/platform/measured` | `platformd.PlatformMeasured` | [`MeasuredMsg`] | each decoded sample of the motion sensor on the plate: arrival, observation and sensor time, quantities (SI), the DOFs it measures (only with a `[sensor]`, `docs/sensor.md`) |
 //! | `/controller/a/status`, `/controller/b/status` | `platformd.ControllerStatus` | [`ControllerStatusMsg`] | each status report of a polled controller (GRBL): state, buffers, positions, lag, following error in mm or deg |
 //!
-//! [`Topic::ALL`] are the topics every run writes; [`Topic::OPTIONAL`] the two a run writes
-//! only with a terminal or a campaign (`docs/terminal.md`); [`Topic::CONTROLLER_STATUS`] the
+//! [`Topic::ALL`] are the topics every run writes; [`Topic::OPTIONAL`] the three a run writes
+//! only with a terminal, a campaign or a motion sensor (`docs/terminal.md`); [`Topic::CONTROLLER_STATUS`] the
 //! two a run writes for a controller whose driver polls its status (GRBL, `docs/controllers.md`),
 //! their channels added with the first report.
 //!
@@ -66,6 +67,7 @@
 pub mod axes;
 mod codec;
 mod link;
+mod measured;
 mod metadata;
 mod msg;
 mod names;
@@ -77,6 +79,7 @@ mod topic;
 
 pub use codec::{Message, encode_tick};
 pub use link::{LinkState, LinkStatus};
+pub use measured::{MeasuredMsg, SensorFormat, SensorQuantities};
 pub use metadata::*;
 pub use msg::*;
 pub use names::*;

@@ -106,6 +106,31 @@ fn messages(r: &TickRecord) -> Vec<(Topic, Value)> {
         ),
         (Topic::TerminalLink, v(&LinkStatus::unknown(5))),
         (
+            Topic::PlatformMeasured,
+            v(&crate::MeasuredMsg {
+                arrival_unix_ns: 1_700_000_000_000_000_002,
+                arrival_t_s: 12.52,
+                observed_t_s: 12.5,
+                sensor_time_s: Some(43_200.5),
+                format: crate::SensorFormat::Pashr,
+                status: Some("1".into()),
+                quantities: crate::SensorQuantities {
+                    roll_rad: Some(0.01),
+                    pitch_rad: Some(-0.02),
+                    heading_rad: Some(1.5),
+                    heave_m: Some(0.003),
+                    accel_mps2: [None, None, Some(9.81)],
+                    rate_rad_s: [None; 3],
+                },
+                axes: crate::Axes(crate::axes::PerAxis([
+                    None,
+                    Some(0.0405),
+                    Some(0.01),
+                    Some(1.5),
+                ])),
+            }),
+        ),
+        (
             Topic::CampaignSegment,
             v(&CampaignSegmentMsg {
                 campaign: "paper-section-v".into(),
@@ -163,6 +188,7 @@ fn messages_round_trip() {
             Message::Tf(x) => serde_json::to_value(x),
             Message::TerminalLink(x) => serde_json::to_value(x),
             Message::CampaignSegment(x) => serde_json::to_value(x),
+            Message::PlatformMeasured(x) => serde_json::to_value(x),
             Message::ControllerStatus(_, x) => serde_json::to_value(x),
             Message::Scene(x) => serde_json::to_value(x),
         }

@@ -3,6 +3,7 @@
 
 use crate::axes::{AxisId, ControllerId};
 use crate::link::LinkState;
+use crate::measured::SensorFormat;
 use crate::msg::{Level, SEGMENT_EVENTS};
 use crate::phase::PHASES;
 use crate::phase::Phase;
@@ -35,6 +36,8 @@ pub enum Topic {
     TerminalLink,
     /// `/campaign/segment`: [`CampaignSegmentMsg`](crate::CampaignSegmentMsg) (only in a campaign).
     CampaignSegment,
+    /// `/platform/measured`: [`MeasuredMsg`](crate::MeasuredMsg) (only with a `[sensor]`).
+    PlatformMeasured,
     /// `/controller/a/status`: [`ControllerStatusMsg`](crate::ControllerStatusMsg) (only for a polled controller).
     ControllerAStatus,
     /// `/controller/b/status`: [`ControllerStatusMsg`](crate::ControllerStatusMsg) (only for a polled controller).
@@ -56,9 +59,13 @@ impl Topic {
     ];
 
     /// The topics a run writes only when it has them: the terminal's link status (a
-    /// `[terminal]` in the config) and the segments of a campaign. Their channels follow
-    /// [`Topic::ALL`]'s.
-    pub const OPTIONAL: [Topic; 2] = [Topic::TerminalLink, Topic::CampaignSegment];
+    /// `[terminal]` in the config), the segments of a campaign and the motion sensor's samples
+    /// (a `[sensor]`). Their channels follow [`Topic::ALL`]'s.
+    pub const OPTIONAL: [Topic; 3] = [
+        Topic::TerminalLink,
+        Topic::CampaignSegment,
+        Topic::PlatformMeasured,
+    ];
 
     /// The status reports of a controller whose driver polls it (GRBL), per controller; their
     /// channels are added with the first report.
@@ -99,6 +106,7 @@ impl Topic {
             Topic::Tf => "/tf",
             Topic::TerminalLink => "/terminal/link",
             Topic::CampaignSegment => "/campaign/segment",
+            Topic::PlatformMeasured => "/platform/measured",
             Topic::ControllerAStatus => "/controller/a/status",
             Topic::ControllerBStatus => "/controller/b/status",
             Topic::Scene => "/platform/scene",
@@ -123,6 +131,7 @@ impl Topic {
             Topic::Tf => "foxglove.FrameTransform",
             Topic::TerminalLink => "platformd.TerminalLink",
             Topic::CampaignSegment => "platformd.CampaignSegment",
+            Topic::PlatformMeasured => "platformd.PlatformMeasured",
             Topic::ControllerAStatus | Topic::ControllerBStatus => "platformd.ControllerStatus",
             Topic::Scene => "foxglove.SceneUpdate",
         }
@@ -142,6 +151,7 @@ impl Topic {
             Topic::Scene => scene_update_schema(),
             Topic::TerminalLink => terminal_link_schema(self),
             Topic::CampaignSegment => campaign_segment_schema(self),
+            Topic::PlatformMeasured => platform_measured_schema(self),
             Topic::ControllerAStatus | Topic::ControllerBStatus => controller_status_schema(),
         }
     }
@@ -276,6 +286,101 @@ fn terminal_link_schema(topic: Topic) -> Value {
                 "pointing_error_urad",
                 json!({"type": ["number", "null"], "minimum": 0, "description": "pointing error, microradians (null: not given)"}),
             ),
+        ],
+    )
+}
+
+/// [`Topic::PlatformMeasured`]'s schema (`topic` is it).
+fn platform_measured_schema(topic: Topic) -> Value {
+    let triple = |what: &str| {
+        json!({"type": "array", "minItems": 3, "maxItems": 3,
+               "items": {"type": ["number", "null"]}, "description": what})
+    };
+    let quantities = with(
+        object(vec![
+            (
+                "roll_rad",
+                nullable_num("roll, rad, as the format defines its sign (null: not carried)"),
+            ),
+            (
+                "pitch_rad",
+                nullable_num("pitch, rad, positive bow up (null: not carried)"),
+            ),
+            (
+                "heading_rad",
+                nullable_num("heading or yaw, rad (null: not carried)"),
+            ),
+            (
+                "heave_m",
+                nullable_num("heave, m, positive up (null: not carried)"),
+            ),
+            (
+                "accel_mps2",
+                triple("acceleration along the sensor's x, y, z, m/s² (null: not carried)"),
+            ),
+            (
+                "rate_rad_s",
+                triple("angular rate about the sensor's x, y, z, rad/s (null: not carried)"),
+            ),
+        ]),
+        &[(
+            "description",
+            "the decoded quantities, SI, in the sensor's frame and sign convention",
+        )],
+    );
+    let axes = with(
+        object(
+            AxisId::ALL
+                .iter()
+                .map(|a| {
+                    (
+                        a.name(),
+                        nullable_num(
+                            "measured position through the mount, m or rad (null: not measured)",
+                        ),
+                    )
+                })
+                .collect(),
+        ),
+        &[(
+            "description",
+            "the platform DOFs the sensor measures, in axis coordinates as /platform/feedback's position",
+        )],
+    );
+    schema_root(
+        topic.schema_name(),
+        "One decoded sample of the motion sensor on the terminal plate (docs/sensor.md)",
+        vec![
+            (
+                "arrival_unix_ns",
+                uint("when the record's last byte was read, Unix time, ns", None),
+            ),
+            (
+                "arrival_t_s",
+                num("the arrival on the run's clock, s since the start"),
+            ),
+            (
+                "observed_t_s",
+                num(
+                    "when the sensor observed the plate: the arrival minus its configured latency, s since the start",
+                ),
+            ),
+            (
+                "sensor_time_s",
+                nullable_num(
+                    "the sensor's own time stamp, s of its clock (null: the format has none)",
+                ),
+            ),
+            (
+                "format",
+                json!({"type": "string", "enum": SensorFormat::ALL.map(SensorFormat::name), "description": "the record's wire format"}),
+            ),
+            (
+                "status",
+                json!({"type": ["string", "null"], "description": "the sensor's status as its format states it (null: none)"}),
+            ),
+            ("quantities", quantities),
+            ("axes", axes),
         ],
     )
 }

@@ -68,6 +68,8 @@ pub struct RunLog {
     pub links: Vec<(u64, format::LinkStatus)>,
     /// `/campaign/segment` messages with their log time, ns (Unix), in log order.
     pub segments: Vec<(u64, format::CampaignSegmentMsg)>,
+    /// `/platform/measured` samples (the motion sensor's, with a `[sensor]`), in log order.
+    pub measured: Vec<format::MeasuredMsg>,
     /// Per controller ([`ControllerId::ALL`](format::axes::ControllerId::ALL) order), its logged status reports in order (a
     /// polled controller: GRBL; empty for the native driver).
     pub controller_status: [Vec<ControllerStatusMsg>; 2],
@@ -195,6 +197,7 @@ fn add_message(log: &mut RunLog, rows: &mut BTreeMap<u64, TickRow>, t: u64, mess
         }),
         Message::TerminalLink(m) => log.links.push((t, m)),
         Message::CampaignSegment(m) => log.segments.push((t, m)),
+        Message::PlatformMeasured(m) => log.measured.push(*m),
         Message::ControllerStatus(c, m) => {
             log.controller_status[c.index()].push(*m);
         }
