@@ -142,6 +142,8 @@ enum Queued {
         deadline_ns: u64,
         msg: Box<format::CampaignSegmentMsg>,
     },
+    /// A `/platform/measured` sample, logged at its arrival.
+    Measured(Box<format::MeasuredMsg>),
 }
 
 impl std::fmt::Debug for Queued {
@@ -250,6 +252,12 @@ impl LogSender {
         self.queue(Queued::Link(msg))
     }
 
+    /// Queues a `/platform/measured` sample, logged at its arrival (the sensor's rate: tens of
+    /// a second; the box and the status text allocate).
+    pub fn measured(&self, msg: format::MeasuredMsg) -> bool {
+        self.queue(Queued::Measured(Box::new(msg)))
+    }
+
     /// Queues a `/campaign/segment` message at `deadline_ns` since the start (rare: allocates).
     pub fn segment(&self, deadline_ns: u64, msg: format::CampaignSegmentMsg) -> bool {
         self.queue(Queued::Segment {
@@ -334,7 +342,7 @@ impl Captured {
                     message,
                 } => self.events.push((deadline_ns, level, message)),
                 // The runner's unit tests run no terminal and no campaign.
-                Queued::Link(_) | Queued::Segment { .. } => {}
+                Queued::Link(_) | Queued::Segment { .. } | Queued::Measured(_) => {}
             }
         }
         self
@@ -793,7 +801,7 @@ impl Writer {
                     level: *level,
                     message,
                 },
-                Queued::Link(_) | Queued::Segment { .. } => continue,
+                Queued::Link(_) | Queued::Segment { .. } | Queued::Measured(_) => continue,
             });
         }
     }
@@ -816,6 +824,10 @@ impl Writer {
             }
             Queued::Link(msg) => {
                 self.put(Topic::TerminalLink, msg.arrival_unix_ns, &msg)?;
+                msg.arrival_unix_ns.saturating_sub(self.start_unix_ns)
+            }
+            Queued::Measured(msg) => {
+                self.put(Topic::PlatformMeasured, msg.arrival_unix_ns, &*msg)?;
                 msg.arrival_unix_ns.saturating_sub(self.start_unix_ns)
             }
             Queued::Segment { deadline_ns, msg } => {
