@@ -224,3 +224,24 @@ fn two_controllers_on_one_port_are_refused_naming_both_keys() {
         assert!(!logs.exists(), "{name}: a log directory was made");
     }
 }
+
+// `plan` at a terminal is read by a person: text by default (it printed 6,579 lines of JSON),
+// JSON when asked for (issue 27).
+#[test]
+fn plan_prints_text_by_default_and_json_when_asked() {
+    let out = platformd(&["plan", "--profile", "configs/paper-example.toml"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("is set by the lift position"), "{text}");
+    assert!(serde_json::from_slice::<serde_json::Value>(&out.stdout).is_err());
+    let out = platformd(&[
+        "plan",
+        "--profile",
+        "configs/paper-example.toml",
+        "--format",
+        "json",
+    ]);
+    assert!(out.status.success());
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(json["sea"].is_object(), "{json}");
+}

@@ -28,7 +28,7 @@ fn s(p: &Path) -> String {
 
 /// `plan --format json` of `args`, parsed.
 fn plan_json(args: &[&str]) -> serde_json::Value {
-    let mut all = vec!["plan"];
+    let mut all = vec!["plan", "--format", "json"];
     all.extend_from_slice(args);
     let out = platformd(&all);
     assert!(out.status.success(), "{}", stderr(&out));
@@ -452,7 +452,7 @@ fn odd_profiles_get_plausibility_warnings() {
             text.contains("warning: ") && text.contains(needle),
             "{needle}: {text}"
         );
-        let out = platformd(&["plan", "--profile", &s(p)]);
+        let out = platformd(&["plan", "--profile", &s(p), "--format", "json"]);
         assert!(stderr(&out).contains(needle), "{needle}: {}", stderr(&out));
         let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
         let warnings = json["warnings"].as_array().expect("warnings").clone();

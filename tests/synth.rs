@@ -325,3 +325,56 @@ fn out_to_a_named_pipe_writes_through_it() {
     let kind = std::fs::metadata(&fifo).expect("still there").file_type();
     assert!(kind.is_fifo(), "the pipe was replaced");
 }
+
+// Without --format the --out file's extension says the format (issue 27: `--out foo.parquet`
+// wrote CSV); a --format that contradicts the extension is refused, exit 2, nothing written.
+#[test]
+fn the_out_extension_names_the_format() {
+    let dir = temp_dir("synth_by_extension");
+    let pq = dir.join("by-name.parquet");
+    let args = |out: &Path, format: Option<&str>| {
+        let mut a = vec![
+            "synth".to_string(),
+            "--profile".into(),
+            "configs/moderate.toml".into(),
+            "--duration-s".into(),
+            "10".into(),
+            "--rate-hz".into(),
+            "10".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ];
+        if let Some(f) = format {
+            a.extend(["--format".to_string(), f.to_string()]);
+        }
+        a
+    };
+    let run = |a: Vec<String>| platformd(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let out = run(args(&pq, None));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (_, rows, _) = read_parquet(&pq);
+    assert_eq!(rows.len(), 100);
+    let csv = dir.join("by-name.CSV");
+    let out = run(args(&csv, None));
+    assert!(out.status.success());
+    assert!(
+        std::fs::read_to_string(&csv)
+            .expect("csv")
+            .starts_with(HEADER)
+    );
+    for (name, format) in [("clash.parquet", "csv"), ("clash.csv", "parquet")] {
+        let path = dir.join(name);
+        let out = run(args(&path, Some(format)));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains(&format!("--format {format} contradicts --out")),
+            "{stderr}"
+        );
+        assert!(!path.exists(), "{name} written");
+    }
+}

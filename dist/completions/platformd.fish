@@ -55,7 +55,7 @@ complete -c platformd -n "__fish_platformd_needs_command" -f -a "man" -d 'Print 
 complete -c platformd -n "__fish_platformd_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c platformd -n "__fish_platformd_using_subcommand plan" -l profile -d 'Sea-state profile (TOML)' -r -F
 complete -c platformd -n "__fish_platformd_using_subcommand plan" -l config -d 'Platform config (TOML) whose travel and limits the scale fit uses; default: the built-in paper platform' -r -F
-complete -c platformd -n "__fish_platformd_using_subcommand plan" -l format -d 'Output format' -r -f -a "json\t''
+complete -c platformd -n "__fish_platformd_using_subcommand plan" -l format -d 'Output format: text (for a person at a terminal) or json (the whole plan, for tools)' -r -f -a "json\t''
 text\t''"
 complete -c platformd -n "__fish_platformd_using_subcommand plan" -s h -l help -d 'Print help'
 complete -c platformd -n "__fish_platformd_using_subcommand synth" -l profile -d 'Sea-state profile (TOML)' -r -F
@@ -63,7 +63,7 @@ complete -c platformd -n "__fish_platformd_using_subcommand synth" -l config -d 
 complete -c platformd -n "__fish_platformd_using_subcommand synth" -l duration-s -d 'Length of the series, s (>= 0)' -r
 complete -c platformd -n "__fish_platformd_using_subcommand synth" -l rate-hz -d 'Sample rate, Hz (> 0)' -r
 complete -c platformd -n "__fish_platformd_using_subcommand synth" -l out -d 'Output file (default: standard output)' -r -F
-complete -c platformd -n "__fish_platformd_using_subcommand synth" -l format -d 'Output format: csv (text, shortest round-trip decimals) or parquet (one typed, compressed DOUBLE column per series)' -r -f -a "csv\t'Comma-separated text with a header row naming the series; shortest round-trip decimals'
+complete -c platformd -n "__fish_platformd_using_subcommand synth" -l format -d 'Output format: csv (text, shortest round-trip decimals) or parquet (one typed, compressed DOUBLE column per series). Default: from the --out file\'s extension (.parquet is Parquet, anything else CSV); one that contradicts the extension is refused' -r -f -a "csv\t'Comma-separated text with a header row naming the series; shortest round-trip decimals'
 parquet\t'Apache Parquet: one required DOUBLE column per series, named as in the CSV header'"
 complete -c platformd -n "__fish_platformd_using_subcommand synth" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c platformd -n "__fish_platformd_using_subcommand sim-controller" -l axes -d 'The two axes of the built-in platform it drives' -r

@@ -16,8 +16,8 @@ pub struct Args {
     /// built-in paper platform.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Output format.
-    #[arg(long, value_enum, default_value_t = Format::Json)]
+    /// Output format: text (for a person at a terminal) or json (the whole plan, for tools).
+    #[arg(long, value_enum, default_value_t = Format::Text)]
     format: Format,
 }
 

@@ -26,16 +26,16 @@ pub struct Args {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Output format: csv (text, shortest round-trip decimals) or parquet (one typed,
-    /// compressed DOUBLE column per series).
-    #[arg(long, value_enum, default_value_t = SynthFormat::Csv)]
-    format: SynthFormat,
+    /// compressed DOUBLE column per series). Default: from the --out file's extension
+    /// (.parquet is Parquet, anything else CSV); one that contradicts the extension is refused.
+    #[arg(long, value_enum)]
+    format: Option<SynthFormat>,
 }
 
 /// Output format of `platformd synth` (`offline::synth::Format`).
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 enum SynthFormat {
     /// Comma-separated text with a header row naming the series; shortest round-trip decimals.
-    #[default]
     Csv,
     /// Apache Parquet: one required DOUBLE column per series, named as in the CSV header.
     Parquet,
@@ -45,12 +45,13 @@ enum SynthFormat {
 /// created when any is bad.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     offline::synth::check_arguments(args.duration_s, args.rate_hz)?;
-    let profile = Profile::load(&args.profile)?;
-    let plan = RunPlan::new(profile, platform_of(args.config.as_deref())?)?;
-    let format = match args.format {
+    let asked = args.format.map(|f| match f {
         SynthFormat::Csv => offline::synth::Format::Csv,
         SynthFormat::Parquet => offline::synth::Format::Parquet,
-    };
+    });
+    let format = offline::synth::Format::choose(asked, args.out.as_deref())?;
+    let profile = Profile::load(&args.profile)?;
+    let plan = RunPlan::new(profile, platform_of(args.config.as_deref())?)?;
     offline::synth::run(
         &plan,
         args.duration_s,

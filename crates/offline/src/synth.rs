@@ -60,6 +60,45 @@ pub enum Format {
     Parquet,
 }
 
+impl Format {
+    /// The format to write: the one asked for, else the one `out`'s extension names
+    /// (`.parquet`; anything else, or standard output, is CSV). A format that contradicts the
+    /// extension (`--format csv` into `x.parquet`, `--format parquet` into `x.csv`) is refused:
+    /// a file named for one format holding the other fools every tool that opens it.
+    pub fn choose(
+        asked: Option<Format>,
+        out: Option<&std::path::Path>,
+    ) -> Result<Format, CommandLineError> {
+        let by_name = out
+            .and_then(|p| p.extension())
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let named = match by_name.as_deref() {
+            Some("parquet") => Some(Format::Parquet),
+            Some("csv") => Some(Format::Csv),
+            _ => None,
+        };
+        match (asked, named) {
+            (Some(a), Some(n)) if a != n => Err(CommandLineError::new(format!(
+                "--format {} contradicts --out {}: name the file .{} or drop --format",
+                a.name(),
+                out.map(|p| p.display().to_string()).unwrap_or_default(),
+                a.name()
+            ))),
+            (Some(a), _) => Ok(a),
+            (None, n) => Ok(n.unwrap_or(Format::Csv)),
+        }
+    }
+
+    /// Its name on the command line and as a file extension.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Csv => "csv",
+            Format::Parquet => "parquet",
+        }
+    }
+}
+
 /// Number of rows for `duration_s` at `rate_hz`: t = 0, 1/R, ... below the duration.
 pub fn sample_count(duration_s: f64, rate_hz: f64) -> usize {
     (duration_s * rate_hz - 1e-9).ceil().max(0.0) as usize
