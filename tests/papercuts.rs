@@ -271,6 +271,27 @@ fn user_output_has_no_debug_text() {
         !err.contains("VirtualStats") && !looks_like_debug(&err),
         "{err}"
     );
+
+    // The sim-terminal's exit line (it printed `SimStats { datagrams: 0, ... }`).
+    let out = platformd(&[
+        "sim-terminal",
+        "--feed-udp",
+        "127.0.0.1:0",
+        "--status-udp",
+        "127.0.0.1:9",
+        "--duration-s",
+        "0.2",
+    ]);
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("simulated terminal stopped: 0 datagrams"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("SimStats") && !looks_like_debug(&err),
+        "{err}"
+    );
 }
 
 // `--inject-fault` says its fault in the flag's words, and one the run ends before is not
@@ -745,4 +766,80 @@ fn figures_say_what_their_data_show() {
     // `platformd figures --grades` takes paper or wmo only.
     let out = platformd(&["figures", "--out", "/nonexistent/x", "--grades", "beaufort"]);
     assert_eq!(out.status.code(), Some(2));
+}
+
+// Inputs that deserve a word (issue 27, points 7 and 10-11): a sea too still for the platform's
+// resolution is said in `plan` and `sweep`; an implausible natural period is a warning; a
+// string where a number belongs, a range and a damping out of range read in plain words.
+#[test]
+fn still_seas_odd_periods_and_type_errors_are_said_plainly() {
+    let dir = temp_dir("papercuts_still");
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).expect("write");
+        p.display().to_string()
+    };
+    let still = write(
+        "still.toml",
+        "[sea]\nwind_grade = 2\n[ship]\nspeed_grade = 1\n",
+    );
+    let out = platformd(&["plan", "--profile", &still]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stdout(&out).contains("warning: the motion is below the platform's resolution"),
+        "{}",
+        stdout(&out)
+    );
+    let out = platformd(&[
+        "sweep",
+        "--wind-grades",
+        "2,8",
+        "--speed-grades",
+        "1",
+        "--format",
+        "csv",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let rows: Vec<String> = stdout(&out).lines().skip(1).map(str::to_owned).collect();
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert!(
+        rows[0].contains(",still,below one microstep"),
+        "{}",
+        rows[0]
+    );
+    assert!(rows[1].contains(",yes,"), "{}", rows[1]);
+
+    let slow = write(
+        "slow.toml",
+        "[sea]\nwind_speed_mps = 15\n[ship]\nspeed_kmh = 10\n[ship.roll]\nnatural_period_s = 4000\n",
+    );
+    let out = platformd(&["plan", "--profile", &slow]);
+    assert!(
+        stdout(&out).contains("ship.roll.natural_period_s = 4000 s is no ship's"),
+        "{}",
+        stdout(&out)
+    );
+
+    let cases = [
+        (
+            "[sea]\nwind_speed_mps = \"fast\"\n[ship]\nspeed_kmh = 10\n",
+            "sea.wind_speed_mps: expected a number, got the string \"fast\"",
+        ),
+        (
+            "[sea]\nwind_grade = 13\n[ship]\nspeed_kmh = 10\n",
+            "sea.wind_grade: 13 is out of range: allowed 1 to 12",
+        ),
+        (
+            "[sea]\nwind_speed_mps = 15\n[ship]\nspeed_kmh = 10\n[ship.roll]\ndamping = -1\n",
+            "ship.roll.damping: -1 is out of range: allowed 0 <= damping",
+        ),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let p = write(&format!("bad{i}.toml"), text);
+        let out = platformd(&["plan", "--profile", &p]);
+        assert_eq!(out.status.code(), Some(2));
+        let err = stderr(&out);
+        assert!(err.contains(needle), "{needle}: {err}");
+        assert!(!err.contains("f64") && !err.contains("..="), "{err}");
+    }
 }

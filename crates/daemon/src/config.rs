@@ -223,7 +223,7 @@ mod tests {
         let e = parse("tick_hz = -5\n").expect_err("bad");
         assert_eq!(e.key.as_deref(), Some("tick_hz"));
         let e = parse("[controllers.a]\nbaud = 12\n").expect_err("bad");
-        assert!(e.message.contains("300..=4000000"), "{e}");
+        assert!(e.message.contains("300 to 4000000"), "{e}");
         assert!(parse("[axes.level]\nneutral_mm = 500\n").is_err());
     }
 

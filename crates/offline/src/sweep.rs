@@ -41,7 +41,7 @@ pub const PAPER_TABLE_I_MPS: [(f64, f64); 12] = [
 ];
 
 impl GradeTable {
-    /// The representative wind speed of grade `g` (1..=12), m/s: its range midpoint, and for
+    /// The representative wind speed of grade `g` (1 to 12), m/s: its range midpoint, and for
     /// the open-ended grade 12 the documented 35.0 m/s in either table.
     pub fn wind_speed_mps(self, g: i64) -> Result<f64, wave::ModelError> {
         let wmo = wave::grades::wind_grade(g)?;
@@ -89,6 +89,9 @@ pub struct FitSummary {
     pub binding: Option<String>,
     /// The fit's own two-sentence account of the factors.
     pub decided_by: String,
+    /// Set when the scaled motion stays below one microstep on every axis
+    /// ([`RunPlan::below_resolution`]): the platform would not move.
+    pub still: Option<String>,
 }
 
 /// One combination of the sweep.
@@ -117,9 +120,20 @@ impl SweepRow {
         self.fit.is_ok() && self.amplitudes.is_ok()
     }
 
+    /// The `runs` column: `yes`, `no`, or `still` for a combination the platform accepts but
+    /// whose motion stays below one microstep on every axis (it would not move).
+    pub fn runs_text(&self) -> &'static str {
+        match (&self.fit, self.runs()) {
+            (Ok(f), true) if f.still.is_some() => "still",
+            (_, true) => "yes",
+            (_, false) => "no",
+        }
+    }
+
     /// The binding limit of a run, or the reason of a refusal.
     pub fn limit_text(&self) -> String {
         match (&self.fit, &self.amplitudes) {
+            (Ok(f), Ok(_)) if f.still.is_some() => "below one microstep on every axis".into(),
             (Ok(f), Ok(_)) => f
                 .binding
                 .clone()
@@ -198,6 +212,7 @@ pub fn sweep_row_on(
                     .binding
                     .map(|b| format!("{} {}", b.axis.name(), b.quantity.name())),
                 decided_by: r.to_string(),
+                still: plan.below_resolution(),
             }
         })
         .map_err(|e| e.message);
@@ -290,7 +305,7 @@ pub fn parse_grades(text: &str, lo: i64, hi: i64, flag: &str) -> Result<Vec<i64>
     let num = |s: &str| {
         s.trim().parse::<i64>().map_err(|_| {
             bad(format!(
-                "{:?} is not a grade: give A-B, A, or a comma list, grades {lo}..={hi}",
+                "{:?} is not a grade: give A-B, A, or a comma list, grades {lo} to {hi}",
                 s.trim()
             ))
         })
@@ -307,7 +322,7 @@ pub fn parse_grades(text: &str, lo: i64, hi: i64, flag: &str) -> Result<Vec<i64>
         for g in [a, b] {
             if !(lo..=hi).contains(&g) {
                 return Err(bad(format!(
-                    "grade {g} is out of range: allowed {lo}..={hi}"
+                    "grade {g} is out of range: allowed {lo} to {hi}"
                 )));
             }
         }
@@ -399,7 +414,7 @@ pub fn write_csv(rows: &[SweepRow], w: &mut dyn Write) -> std::io::Result<()> {
             }
             Err(_) => f.extend([String::new(), String::new()]),
         }
-        f.push(if r.runs() { "yes" } else { "no" }.into());
+        f.push(r.runs_text().into());
         f.push(csv_quote(&r.limit_text()));
         writeln!(w, "{}", f.join(","))?;
     }
@@ -452,7 +467,7 @@ pub fn write_md(rows: &[SweepRow], w: &mut dyn Write) -> std::io::Result<()> {
         writeln!(
             w,
             " {scale} | {} | {} |",
-            if r.runs() { "yes" } else { "no" },
+            r.runs_text(),
             r.limit_text().replace('|', "/")
         )?;
     }

@@ -337,7 +337,7 @@ impl Cx<'_> {
                     whole.clone(),
                     "transition_s",
                     format!(
-                        "is required: the cross-fade between segments, 0 ..= {MAX_TRANSITION_S} s"
+                        "is required: the cross-fade between segments, 0 to {MAX_TRANSITION_S} s"
                     ),
                 ));
             }
@@ -347,7 +347,7 @@ impl Cx<'_> {
                     return Err(self.err(
                         Some(t.span()),
                         "transition_s",
-                        format!("{v} is out of range: allowed 0 ..= {MAX_TRANSITION_S}"),
+                        format!("{v} is out of range: allowed 0 to {MAX_TRANSITION_S}"),
                     ));
                 }
                 v
@@ -488,14 +488,14 @@ impl Cx<'_> {
                 return Err(self.err(
                     Some(w.span()),
                     &key("speed_grade"),
-                    "is required with wind_grade (1..=5)".into(),
+                    "is required with wind_grade (1 to 5)".into(),
                 ));
             }
             (None, None, Some(sg)) => {
                 return Err(self.err(
                     Some(sg.span()),
                     &key("wind_grade"),
-                    "is required with speed_grade (1..=12)".into(),
+                    "is required with speed_grade (1 to 12)".into(),
                 ));
             }
             (Some(p), _, _) => {
@@ -510,7 +510,7 @@ impl Cx<'_> {
                     Some(span.clone()),
                     &key("profile"),
                     format!(
-                        "segment {label:?} needs a profile (a path) or wind_grade (1..=12) + speed_grade (1..=5)"
+                        "segment {label:?} needs a profile (a path) or wind_grade (1 to 12) + speed_grade (1 to 5)"
                     ),
                 ));
             }
@@ -535,14 +535,14 @@ impl Cx<'_> {
             return Err(self.err(
                 Some(w.span()),
                 &key("wind_grade"),
-                format!("{wind_grade} is out of range: allowed 1..=12"),
+                format!("{wind_grade} is out of range: allowed 1 to 12"),
             ));
         }
         if !(1..=5).contains(&speed_grade) {
             return Err(self.err(
                 Some(sg.span()),
                 &key("speed_grade"),
-                format!("{speed_grade} is out of range: allowed 1..=5"),
+                format!("{speed_grade} is out of range: allowed 1 to 5"),
             ));
         }
         let Some((base_file, base_span)) = base_path else {
@@ -679,7 +679,7 @@ mod tests {
             ),
             7,
             "segment[1].wind_grade",
-            "1..=12",
+            "1 to 12",
         );
         case(
             &format!(
@@ -687,7 +687,7 @@ mod tests {
             ),
             8,
             "segment[1].speed_grade",
-            "1..=5",
+            "1 to 5",
         );
         case(
             &format!("{head}[[segment]]\nlabel = \"a\"\nduration_s = 10\nwind_grade = 3\n"),
@@ -737,7 +737,7 @@ mod tests {
             "name = \"t\"\ntransition_s = -2\n",
             2,
             "transition_s",
-            "0 ..= 600",
+            "0 to 600",
         );
         case(
             "name = \"t\"\ntransition_s = 2\n",

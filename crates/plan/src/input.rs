@@ -94,8 +94,50 @@ pub fn from_toml(file: &Path, text: &str, e: &toml::de::Error) -> InputError {
         text,
         e.span(),
         key.as_deref(),
-        e.message().trim().to_owned(),
+        plain_type_words(e.message().trim()),
     )
+}
+
+/// serde's type words in a user's words: `invalid type: string "fast", expected f64` becomes
+/// `expected a number, got the string "fast"` (a lab engineer writing TOML has no reason to
+/// know what an `f64` is).
+pub fn plain_type_words(message: &str) -> String {
+    const TYPES: [(&str, &str); 12] = [
+        ("f64", "a number"),
+        ("f32", "a number"),
+        ("i64", "a whole number"),
+        ("i32", "a whole number"),
+        ("u64", "a whole number >= 0"),
+        ("u32", "a whole number >= 0"),
+        ("u16", "a whole number >= 0"),
+        ("u8", "a whole number >= 0"),
+        ("usize", "a whole number >= 0"),
+        ("a boolean", "true or false"),
+        ("a string", "a quoted string"),
+        ("a sequence", "an array [..]"),
+    ];
+    let mut out = message.to_owned();
+    if let Some(rest) = message.strip_prefix("invalid type: ")
+        && let Some((got, expected)) = rest.split_once(", expected ")
+    {
+        let expected = TYPES
+            .iter()
+            .find(|(t, _)| *t == expected)
+            .map_or(expected, |(_, w)| w);
+        let got = match got.split_once(' ') {
+            Some((kind, value)) => format!("the {kind} {value}"),
+            None => format!(
+                "{} {got}",
+                if got.starts_with(['a', 'e', 'i', 'o', 'u']) {
+                    "an"
+                } else {
+                    "a"
+                }
+            ),
+        };
+        out = format!("expected {expected}, got {got}");
+    }
+    out
 }
 
 /// The table a `[table]` header line names (`[ship.roll]   # comment` gives `ship.roll`): the
@@ -182,7 +224,7 @@ pub fn int_in_or(
         Some(s) if (lo..=hi).contains(s.get_ref()) => Ok(*s.get_ref() as u32),
         Some(s) => Err((
             s.span(),
-            format!("{} is out of range: allowed {lo}..={hi}", s.get_ref()),
+            format!("{} is out of range: allowed {lo} to {hi}", s.get_ref()),
         )),
     }
 }

@@ -209,9 +209,13 @@ impl Profile {
     pub fn model_error(&self, e: &ModelError) -> InputError {
         let key = e.param().map(|p| self.key_of(p));
         let span = key.as_ref().and_then(|k| self.spans.get(k).cloned());
+        let text = match &key {
+            Some(_) => at_key_message(e),
+            None => e.to_string(),
+        };
         let message = match &key {
-            Some(k) if span.is_none() => format!("{e} (the value is {k}'s default)"),
-            _ => e.to_string(),
+            Some(k) if span.is_none() => format!("{text} (the value is {k}'s default)"),
+            _ => text,
         };
         InputError::at(&self.path, &self.text, span, key.as_deref(), message)
     }
@@ -259,6 +263,17 @@ impl Profile {
             }
             _ => p.to_string(),
         }
+    }
+}
+
+/// A model error's message for a located error, which names the key already: an out-of-range
+/// value without its parameter's name again (`-1 is out of range: allowed 0 <= damping`).
+fn at_key_message(e: &ModelError) -> String {
+    match e {
+        ModelError::OutOfRange { value, allowed, .. } => {
+            format!("{value} is out of range: allowed {allowed}")
+        }
+        _ => e.to_string(),
     }
 }
 
@@ -357,7 +372,7 @@ impl Builder<'_> {
                 self.err(
                     Some(s.span()),
                     "seed",
-                    format!("{} is out of range: allowed 0..=2^63-1", s.get_ref()),
+                    format!("{} is out of range: allowed 0 to 2^63-1", s.get_ref()),
                 )
             })?,
         })
@@ -399,7 +414,7 @@ impl Builder<'_> {
                 self.err(
                     self.spans.get("sea.wind_grade").cloned(),
                     "sea.wind_grade",
-                    e.to_string(),
+                    at_key_message(&e),
                 )
             })?),
             (_, Some(_), Some(_)) => {
@@ -413,7 +428,7 @@ impl Builder<'_> {
                 return Err(self.err(
                     Some(sea_span.clone()),
                     "sea",
-                    "give exactly one of wind_speed_mps (m/s) or wind_grade (1..=12)",
+                    "give exactly one of wind_speed_mps (m/s) or wind_grade (1 to 12)",
                 ));
             }
         };
@@ -516,14 +531,14 @@ impl Builder<'_> {
                 self.err(
                     self.spans.get("ship.speed_grade").cloned(),
                     "ship.speed_grade",
-                    e.to_string(),
+                    at_key_message(&e),
                 )
             })?,
             _ => {
                 return Err(self.err(
                     Some(ship_span),
                     "ship",
-                    "give exactly one of speed_kmh, speed_mps or speed_grade (1..=5)",
+                    "give exactly one of speed_kmh, speed_mps or speed_grade (1 to 5)",
                 ));
             }
         })
@@ -768,7 +783,7 @@ mod tests {
         assert!((p.model.ship_speed_mps - 30.0 / 3.6).abs() < 1e-12);
         let e = parse("[sea]\nwind_grade = 13\n[ship]\nspeed_grade = 4\n").expect_err("grade 13");
         assert!(
-            e.message.contains("1..=12") && e.line_col == Some((2, 14)),
+            e.message.contains("1 to 12") && e.line_col == Some((2, 14)),
             "{e}"
         );
     }

@@ -29,6 +29,11 @@ pub const GRADE_12_MAX_MPS: f64 = 36.9;
 /// reproduce a sliver of the sea.
 pub const LOW_BAND_ENERGY_FRACTION: f64 = 0.05;
 
+/// Natural periods outside this range, s, are no ship's (roll 4-30 s, heave and pitch 2-15 s
+/// from workboats to tankers; the paper's small craft rolls at 4 s): a value beyond it is most
+/// likely a unit slip.
+pub const PLAUSIBLE_NATURAL_PERIOD_S: std::ops::RangeInclusive<f64> = 1.0..=60.0;
+
 /// Roll or pitch peak beyond which a sea state is worth a warning, rad (30 deg: green water on
 /// deck, cargo shifting; a ship's motion that large is rarely what a test means).
 pub const LARGE_ANGLE_RAD: f64 = 30.0 * PI / 180.0;
@@ -382,11 +387,43 @@ impl RunPlan {
         s
     }
 
+    /// When the scaled motion peaks below one microstep on every axis, the platform will not
+    /// move at all: a sentence saying so with the largest axis peak against its microstep.
+    pub fn below_resolution(&self) -> Option<String> {
+        let report = self.kinematics.report();
+        let mut largest: Option<(f64, usize, f64, f64)> = None;
+        for (i, (fit, axis)) in report.axes.iter().zip(&self.platform.axes).enumerate() {
+            let Ok(a) = axis.validate() else { continue };
+            let step = a.resolution_m_or_rad();
+            let steps = fit.position.scaled_peak / step;
+            if largest.is_none_or(|(s, ..)| steps > s) {
+                largest = Some((steps, i, fit.position.scaled_peak, step));
+            }
+        }
+        let (steps, i, peak, step) = largest?;
+        if steps >= 1.0 {
+            return None;
+        }
+        let (k, unit) = if self.platform.axes[i].continuous || i >= 2 {
+            (180.0 / PI, "deg")
+        } else {
+            (1e3, "mm")
+        };
+        Some(format!(
+            "the motion is below the platform's resolution: its largest axis peak ({} {:.3e} {unit}) is {:.2} of one microstep ({:.3e} {unit}), so the platform will not move; take a rougher sea or a faster ship",
+            self.platform.axes[i].name,
+            peak * k,
+            steps,
+            step * k
+        ))
+    }
+
     /// Plausibility warnings: the profile is valid and runs, but is odd enough that a person
     /// should look again (a wind beyond grade 12, a band that holds under
-    /// [`LOW_BAND_ENERGY_FRACTION`] of the sea's energy, a roll or pitch peak beyond
-    /// [`LARGE_ANGLE_RAD`]). One sentence each; empty when nothing is odd. `platformd plan`
-    /// prints them; a run can log them.
+    /// [`LOW_BAND_ENERGY_FRACTION`] of the sea's energy, a natural period outside
+    /// [`PLAUSIBLE_NATURAL_PERIOD_S`], motion below one microstep
+    /// ([`RunPlan::below_resolution`]), a roll or pitch peak beyond [`LARGE_ANGLE_RAD`]). One
+    /// sentence each; empty when nothing is odd. `platformd plan` prints them; a run logs them.
     pub fn warnings(&self) -> Vec<String> {
         let mut v = Vec::new();
         if let Some(u) = self.sea.wind_speed_mps
@@ -406,6 +443,20 @@ impl RunPlan {
                 100.0 * f,
                 self.sea.peak_rad_s
             ));
+        }
+        for d in Dof::ALL {
+            let t = self.profile.model.dofs[d.index()].response.natural_period_s;
+            if !PLAUSIBLE_NATURAL_PERIOD_S.contains(&t) {
+                v.push(format!(
+                    "ship.{}.natural_period_s = {t} s is no ship's ({}-{} s): check the value and its unit (seconds)",
+                    d.name(),
+                    PLAUSIBLE_NATURAL_PERIOD_S.start(),
+                    PLAUSIBLE_NATURAL_PERIOD_S.end()
+                ));
+            }
+        }
+        if let Some(still) = self.below_resolution() {
+            v.push(still);
         }
         for d in [Dof::Roll, Dof::Pitch] {
             let peak = self.dof_stats[d.index()].peak;

@@ -70,7 +70,7 @@ pub enum ModelError {
         param: Param,
         /// The offending value (in the parameter's SI unit).
         value: f64,
-        /// The allowed range, in words (`"0 < value"`, `"1..=12"`).
+        /// The allowed range, in words (`"0 < value"`, `"1 to 12"`).
         allowed: &'static str,
     },
     /// The band [w_min, w_max] with bin width dw yields no bin.

@@ -54,7 +54,7 @@ pub const WIND_GRADES: [WindGrade; 12] = [
 /// Ship speed grades 1..=5 of Table II, km/h.
 pub const SHIP_SPEED_GRADES_KMH: [f64; 5] = [5.0, 10.0, 20.0, 30.0, 50.0];
 
-/// The wind grade `g` (1..=12).
+/// The wind grade `g` (1 to 12).
 pub fn wind_grade(g: i64) -> Result<WindGrade, ModelError> {
     usize::try_from(g.saturating_sub(1))
         .ok()
@@ -62,7 +62,7 @@ pub fn wind_grade(g: i64) -> Result<WindGrade, ModelError> {
         .ok_or(ModelError::OutOfRange {
             param: Param::WindGrade,
             value: g as f64,
-            allowed: "1..=12",
+            allowed: "1 to 12",
         })
 }
 
@@ -71,7 +71,7 @@ pub fn wind_speed_of_grade_mps(g: i64) -> Result<f64, ModelError> {
     wind_grade(g).map(|w| w.speed_mps)
 }
 
-/// Ship speed of grade `g` (1..=5), m/s.
+/// Ship speed of grade `g` (1 to 5), m/s.
 pub fn ship_speed_of_grade_mps(g: i64) -> Result<f64, ModelError> {
     usize::try_from(g.saturating_sub(1))
         .ok()
@@ -80,7 +80,7 @@ pub fn ship_speed_of_grade_mps(g: i64) -> Result<f64, ModelError> {
         .ok_or(ModelError::OutOfRange {
             param: Param::SpeedGrade,
             value: g as f64,
-            allowed: "1..=5",
+            allowed: "1 to 5",
         })
 }
 

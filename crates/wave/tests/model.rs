@@ -382,7 +382,7 @@ fn bad_parameters_are_typed_errors() {
         grades::wind_speed_of_grade_mps(13)
             .expect_err("13")
             .to_string()
-            .contains("1..=12")
+            .contains("1 to 12")
     );
 }
 

@@ -67,7 +67,7 @@ pub fn parse(
                     p,
                     "realtime.priority",
                     format!(
-                        "1..={MAX_PRIORITY} (SCHED_FIFO; leave the key out for the normal scheduler)"
+                        "1 to {MAX_PRIORITY} (SCHED_FIFO; leave the key out for the normal scheduler)"
                     ),
                 ));
             }
@@ -78,7 +78,7 @@ pub fn parse(
         None => None,
         Some(c) => match usize::try_from(*c.get_ref()) {
             Ok(v) if v <= max_cpu => Some(v),
-            _ => return Err(err(c, "realtime.cpu", format!("0..={max_cpu}"))),
+            _ => return Err(err(c, "realtime.cpu", format!("0 to {max_cpu}"))),
         },
     };
     Ok(RealtimeConfig {

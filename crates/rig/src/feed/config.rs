@@ -219,7 +219,7 @@ impl Locator<'_> {
             Some(s) => Err(self.err(
                 Some(s.span()),
                 key,
-                format!("{} is out of range: allowed {lo} ..= {hi}", s.get_ref()),
+                format!("{} is out of range: allowed {lo} to {hi}", s.get_ref()),
             )),
         }
     }
@@ -259,7 +259,7 @@ impl Locator<'_> {
                     self.err(
                         Some(s.span()),
                         "baud",
-                        format!("{} is out of range: allowed 300..=4000000", s.get_ref()),
+                        format!("{} is out of range: allowed 300 to 4000000", s.get_ref()),
                     )
                 }),
         }
@@ -500,7 +500,7 @@ fn noise(at: &Locator<'_>, n: &RawNoise) -> Result<Noise, InputError> {
                 at.err(
                     Some(s.span()),
                     "noise.seed",
-                    format!("{} is out of range: allowed 0..=2^63-1", s.get_ref()),
+                    format!("{} is out of range: allowed 0 to 2^63-1", s.get_ref()),
                 )
             })?,
         },
