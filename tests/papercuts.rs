@@ -843,3 +843,25 @@ fn still_seas_odd_periods_and_type_errors_are_said_plainly() {
         assert!(!err.contains("f64") && !err.contains("..="), "{err}");
     }
 }
+
+// A travel end given in metres (`travel_max_mm = 0.075`) was reported at `neutral_mm`, a key the
+// file does not set: the error names the key that is set and says the value looks like metres.
+#[test]
+fn a_travel_in_metres_is_blamed_on_its_own_key() {
+    let dir = temp_dir("papercuts_travel_m");
+    let config = dir.join("platform.toml");
+    std::fs::write(&config, "[axes.lift]\ntravel_max_mm = 0.075\n").expect("write");
+    let out = platformd(&[
+        "plan",
+        "--profile",
+        "configs/storm.toml",
+        "--config",
+        &config.display().to_string(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("platform.toml:2:17: axes.lift.travel_max_mm: 0.075 mm leaves the neutral (37.5 mm, its default) outside the travel 0 .. 0.075 mm; 0.075 mm looks like a value in metres (75 mm?)"),
+        "{err}"
+    );
+}

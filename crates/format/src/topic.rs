@@ -290,13 +290,13 @@ fn terminal_link_schema(topic: Topic) -> Value {
     )
 }
 
-/// [`Topic::PlatformMeasured`]'s schema (`topic` is it).
-fn platform_measured_schema(topic: Topic) -> Value {
+/// `/platform/measured`'s `quantities` object.
+fn measured_quantities_schema() -> Value {
     let triple = |what: &str| {
         json!({"type": "array", "minItems": 3, "maxItems": 3,
                "items": {"type": ["number", "null"]}, "description": what})
     };
-    let quantities = with(
+    with(
         object(vec![
             (
                 "roll_rad",
@@ -327,7 +327,12 @@ fn platform_measured_schema(topic: Topic) -> Value {
             "description",
             "the decoded quantities, SI, in the sensor's frame and sign convention",
         )],
-    );
+    )
+}
+
+/// [`Topic::PlatformMeasured`]'s schema (`topic` is it).
+fn platform_measured_schema(topic: Topic) -> Value {
+    let quantities = measured_quantities_schema();
     let axes = with(
         object(
             AxisId::ALL

@@ -386,15 +386,11 @@ fn check_travel(
         }
         Err(stepper::axis::AxisError::NeutralOutsideTravel {
             neutral, min, max, ..
-        }) => (
-            neutral_span.or(min_span).or(max_span),
-            format!("axes.{name}.neutral_{suffix}"),
-            format!(
-                "{} {unit} is outside the travel {} .. {} {unit}",
-                neutral * k,
-                min * k,
-                max * k
-            ),
+        }) => neutral_outside(
+            name,
+            (unit, k, suffix),
+            (neutral, min, max),
+            [min_span, max_span, neutral_span],
         ),
         Err(stepper::axis::AxisError::BadTravel { min, max, .. }) => (
             max_span.or(min_span),
@@ -412,4 +408,49 @@ fn check_travel(
         ),
     };
     Err(l.err(span.unwrap_or_default(), &key, msg))
+}
+
+/// [`check_travel`]'s message for a neutral outside the travel: it blames the key the file set
+/// (a travel end when neutral is left at its default) and says when a value in mm looks like
+/// metres.
+fn neutral_outside(
+    name: &str,
+    (unit, k, suffix): (&str, f64, &str),
+    (neutral, min, max): (f64, f64, f64),
+    [min_span, max_span, neutral_span]: [Option<Range<usize>>; 3],
+) -> (Option<Range<usize>>, String, String) {
+    // The travel end that leaves neutral outside, and whether the file set it.
+    let (end_span, end) = if neutral > max {
+        (max_span.clone(), "max")
+    } else {
+        (min_span.clone(), "min")
+    };
+    let end_value = if neutral > max { max } else { min } * k;
+    // A value in metres where mm belong (0.075 for 75 mm) is the usual slip.
+    let hint = if unit == "mm" && end_span.is_some() && end_value != 0.0 && end_value.abs() < 1.0 {
+        format!(
+            "; {end_value} mm looks like a value in metres ({} mm?)",
+            end_value * 1e3
+        )
+    } else {
+        String::new()
+    };
+    let travel = format!("the travel {} .. {} {unit}", min * k, max * k);
+    // Blame the key the file set: a travel end when neutral is the default.
+    if end_span.is_some() && neutral_span.is_none() {
+        (
+            end_span,
+            format!("axes.{name}.travel_{end}_{suffix}"),
+            format!(
+                "{end_value} {unit} leaves the neutral ({} {unit}, its default) outside {travel}{hint}",
+                neutral * k
+            ),
+        )
+    } else {
+        (
+            neutral_span.or(min_span).or(max_span),
+            format!("axes.{name}.neutral_{suffix}"),
+            format!("{} {unit} is outside {travel}{hint}", neutral * k),
+        )
+    }
 }
