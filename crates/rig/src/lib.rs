@@ -9,7 +9,10 @@
 //! from a bounded queue the tick offers attitude samples to. [`terminal::Terminal`] reads the
 //! terminal's status lines into [`format::LinkStatus`] records, a silence past its bound being
 //! `Unknown`; [`terminal::sim`] is the simulated terminal (`platformd sim-terminal`). Each part
-//! owns its config table's type and validation (`[feed]`, `[terminal]`), with located errors.
+//! owns its config table's type and validation (`[feed]`, `[terminal]`, `[sensor]`), with
+//! located errors. [`sensor`] is the motion sensor on the terminal plate: the TSS1, `$PASHR` and
+//! WitMotion decoders and encoders, the mount, the input that hands the caller
+//! [`format::MeasuredMsg`]s, and the virtual sensor of a simulation (`docs/sensor.md`).
 //!
 //! **Depends on** `plan` (located input errors), `format` (the link status as the log holds
 //! it), `wave` (ship-motion types) and `stepper` (its injected clock only); never on `daemon`, `offline` or a command-line parser. Its
@@ -18,4 +21,5 @@
 
 pub mod feed;
 pub mod nmea;
+pub mod sensor;
 pub mod terminal;
