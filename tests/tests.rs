@@ -19,6 +19,7 @@ mod papercuts;
 mod realtime;
 mod rig;
 mod safety;
+mod sensor;
 mod stepper_loopback;
 mod synth;
 mod terminal;

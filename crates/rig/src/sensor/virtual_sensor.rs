@@ -34,7 +34,7 @@ use format::SensorFormat;
 use format::axes::PerAxis;
 use std::collections::VecDeque;
 use std::fmt;
-use std::io::Write;
+use std::io::Write as _;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, PoisonError};
@@ -119,7 +119,9 @@ enum Sink {
 impl Sink {
     fn send(&mut self, bytes: &[u8]) -> bool {
         match self {
-            Sink::Pty(p) => p.write_all(bytes).and_then(|()| p.flush()).is_ok(),
+            // No flush: a pty write is in the slave's queue at once (tcdrain would wait for a
+            // reader).
+            Sink::Pty(p) => p.write_all(bytes).is_ok(),
             Sink::Udp(s, to) => s.send_to(bytes, *to).is_ok(),
         }
     }
@@ -454,7 +456,8 @@ impl Emitter {
                 }
             }
             SensorFormat::Witmotion => {
-                let yaw = wrap_pi(heading.to_radians()).to_degrees();
+                // In -180..180 (not -180..=180: +180 deg is beyond the int16's 32767).
+                let yaw = (heading + 180.0).rem_euclid(360.0) - 180.0;
                 let angles = [roll, pitch, yaw];
                 let dt_s = period_ns as f64 / 1e9;
                 let rate = self.last_angles_deg.map_or([0.0; 3], |l| {
