@@ -268,24 +268,7 @@ impl SensorConfig {
             0.0,
             MAX_RATE_HZ,
         )?;
-        if let SensorEndpoint::Serial { baud, .. } = &input {
-            let need = rate_hz * sample_bytes(format) as f64 * BITS_PER_BYTE;
-            if need > f64::from(*baud) {
-                let s = raw
-                    .rate_hz
-                    .as_ref()
-                    .map(Spanned::span)
-                    .or(raw.baud.as_ref().map(Spanned::span));
-                return Err(at.err(
-                    s.or(Some(span)),
-                    "rate_hz",
-                    format!(
-                        "{rate_hz} Hz of {format} needs {need:.0} bit/s, more than baud = {baud} carries: allowed rate_hz <= {:.1}",
-                        f64::from(*baud) / (sample_bytes(format) as f64 * BITS_PER_BYTE)
-                    ),
-                ));
-            }
-        }
+        line_carries(&at, raw, span.clone(), &input, format, rate_hz)?;
         let latency_ms = at.number(&raw.latency_ms, "latency_ms", 0.0, 0.0, MAX_LATENCY_MS)?;
         let silent_ms = at.above(
             &raw.silent_ms,
@@ -311,6 +294,40 @@ impl SensorConfig {
             sim,
         })
     }
+}
+
+/// On a serial port, whether the line carries `rate_hz` records of `format`: rate x record
+/// bytes x 10 bits <= baud.
+fn line_carries(
+    at: &Locator<'_>,
+    raw: &SensorSection,
+    table: std::ops::Range<usize>,
+    input: &SensorEndpoint,
+    format: SensorFormat,
+    rate_hz: f64,
+) -> Result<(), InputError> {
+    let SensorEndpoint::Serial { baud, .. } = input else {
+        return Ok(());
+    };
+    let bits = sample_bytes(format) as f64 * BITS_PER_BYTE;
+    let need = rate_hz * bits;
+    if need <= f64::from(*baud) {
+        return Ok(());
+    }
+    let span = raw
+        .rate_hz
+        .as_ref()
+        .map(Spanned::span)
+        .or(raw.baud.as_ref().map(Spanned::span))
+        .unwrap_or(table);
+    Err(at.err(
+        Some(span),
+        "rate_hz",
+        format!(
+            "{rate_hz} Hz of {format} needs {need:.0} bit/s, more than baud = {baud} carries: allowed rate_hz <= {:.1}",
+            f64::from(*baud) / bits
+        ),
+    ))
 }
 
 fn mount(
@@ -345,35 +362,7 @@ fn axis_mount(
     let default = default_axis(format, axis);
     let quantity = match &r.quantity {
         Some(q) if q.get_ref() == "none" => return Ok(None),
-        Some(q) => {
-            let found = Quantity::from_name(q.get_ref()).ok_or_else(|| {
-                at.err(
-                    Some(q.span()),
-                    &key("quantity"),
-                    format!("{:?} is not a quantity: one of \"roll\", \"pitch\", \"heading\" (or \"yaw\"), \"heave\", \"none\"", q.get_ref()),
-                )
-            })?;
-            if !super::carries(format, found) {
-                return Err(at.err(
-                    Some(q.span()),
-                    &key("quantity"),
-                    format!("{format} carries no {}", found.name()),
-                ));
-            }
-            if !fits(axis, found) {
-                let want = if found.is_angle() {
-                    "an angular axis (swing, rotary)"
-                } else {
-                    "a linear axis (level, lift)"
-                };
-                return Err(at.err(
-                    Some(q.span()),
-                    &key("quantity"),
-                    format!("{} measures {want}, not {axis}", found.name()),
-                ));
-            }
-            found
-        }
+        Some(q) => named_quantity(at, q, axis, format)?,
         None => match default {
             Some((q, _)) => q,
             None => {
@@ -396,42 +385,81 @@ fn axis_mount(
             ));
         }
     };
-    let (given, wrong) = if quantity.is_angle() {
-        (&r.zero_deg, &r.zero_mm)
-    } else {
-        (&r.zero_mm, &r.zero_deg)
-    };
-    if let Some(w) = wrong {
-        let (k, right) = if quantity.is_angle() {
-            ("zero_mm", "zero_deg")
-        } else {
-            ("zero_deg", "zero_mm")
-        };
-        return Err(at.err(
-            Some(w.span()),
-            &key(k),
-            format!(
-                "{} is {}: give {right}",
-                quantity.name(),
-                if quantity.is_angle() {
-                    "an angle"
-                } else {
-                    "a length"
-                }
-            ),
-        ));
-    }
-    let zero = if quantity.is_angle() {
-        at.number(given, &key("zero_deg"), 0.0, -360.0, 360.0)?
-            .to_radians()
-    } else {
-        at.number(given, &key("zero_mm"), 0.0, -100_000.0, 100_000.0)? / 1000.0
-    };
     Ok(Some(AxisMount {
         quantity,
         sign,
-        zero,
+        zero: zero(at, r, axis, quantity)?,
     }))
+}
+
+/// The quantity `q` names, if the format carries it and it can measure `axis`.
+fn named_quantity(
+    at: &Locator<'_>,
+    q: &Spanned<String>,
+    axis: AxisId,
+    format: SensorFormat,
+) -> Result<Quantity, InputError> {
+    let key = format!("mount.{axis}.quantity");
+    let found = Quantity::from_name(q.get_ref()).ok_or_else(|| {
+        at.err(
+            Some(q.span()),
+            &key,
+            format!(
+                "{:?} is not a quantity: one of \"roll\", \"pitch\", \"heading\" (or \"yaw\"), \"heave\", \"none\"",
+                q.get_ref()
+            ),
+        )
+    })?;
+    if !super::carries(format, found) {
+        return Err(at.err(
+            Some(q.span()),
+            &key,
+            format!("{format} carries no {}", found.name()),
+        ));
+    }
+    if !fits(axis, found) {
+        let want = if found.is_angle() {
+            "an angular axis (swing, rotary)"
+        } else {
+            "a linear axis (level, lift)"
+        };
+        return Err(at.err(
+            Some(q.span()),
+            &key,
+            format!("{} measures {want}, not {axis}", found.name()),
+        ));
+    }
+    Ok(found)
+}
+
+/// The axis's zero, SI: `zero_deg` for an angle, `zero_mm` for heave (the other refused).
+fn zero(
+    at: &Locator<'_>,
+    r: &RawAxis,
+    axis: AxisId,
+    quantity: Quantity,
+) -> Result<f64, InputError> {
+    let key = |k: &str| format!("mount.{axis}.{k}");
+    let angle = quantity.is_angle();
+    let (given, wrong, right, other) = if angle {
+        (&r.zero_deg, &r.zero_mm, "zero_deg", "zero_mm")
+    } else {
+        (&r.zero_mm, &r.zero_deg, "zero_mm", "zero_deg")
+    };
+    if let Some(w) = wrong {
+        let what = if angle { "an angle" } else { "a length" };
+        return Err(at.err(
+            Some(w.span()),
+            &key(other),
+            format!("{} is {what}: give {right}", quantity.name()),
+        ));
+    }
+    Ok(if angle {
+        at.number(given, &key(right), 0.0, -360.0, 360.0)?
+            .to_radians()
+    } else {
+        at.number(given, &key(right), 0.0, -100_000.0, 100_000.0)? / 1000.0
+    })
 }
 
 fn sim(

@@ -32,6 +32,9 @@ use stepper::clock::SharedClock;
 pub const QUEUE_EVENTS: usize = 2048;
 
 /// What the input hands the caller.
+// Samples are nearly every event: boxing them would allocate once more per sample for the rare
+// small variants' sake.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum SensorEvent {
     /// A decoded sample for `/platform/measured`.

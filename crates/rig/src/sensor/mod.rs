@@ -183,9 +183,8 @@ impl fmt::Display for BadRecord {
 
 /// Which quantities a format carries as positions the mount can use.
 pub fn carries(format: SensorFormat, q: Quantity) -> bool {
-    match (format, q) {
-        (SensorFormat::Tss1, Quantity::Heading) => false,
-        (SensorFormat::Witmotion, Quantity::Heave) => false,
-        _ => true,
-    }
+    !matches!(
+        (format, q),
+        (SensorFormat::Tss1, Quantity::Heading) | (SensorFormat::Witmotion, Quantity::Heave)
+    )
 }

@@ -149,7 +149,8 @@ struct Emitter {
     sim: SensorSim,
     start_unix_ns: u64,
     noise: Gaussian,
-    last_angles_deg: Option<[f64; 3]>,
+    /// The last sample's angles (deg) and its clock time (ns), for the rate packet.
+    last_angles: Option<([f64; 3], u64)>,
 }
 
 impl VirtualSensor {
@@ -219,7 +220,7 @@ impl VirtualSensor {
             sim,
             start_unix_ns,
             noise: Gaussian::new(sim.seed),
-            last_angles_deg: None,
+            last_angles: None,
         };
         let shared = Arc::new(Shared::default());
         let (s, c) = (shared.clone(), clock.clone());
@@ -347,7 +348,7 @@ fn run(mut e: Emitter, clock: &SharedClock, plate: &PlateFn, mut sink: Sink, s: 
             // several samples of one instant would only repeat it.
             let p = plate();
             let mut rec = [0u8; MAX_RECORD];
-            let n = e.record(&p, now, period_ns, &mut rec);
+            let n = e.record(&p, now, &mut rec);
             s.observed.fetch_add(1, Ordering::SeqCst);
             line.push_back((now.saturating_add(latency_ns), rec, n));
             next_obs = next_obs.saturating_add(period_ns * ((now - next_obs) / period_ns + 1));
@@ -406,25 +407,20 @@ impl Emitter {
     }
 
     /// Encodes one observation into `out`; returns its length (0: it cannot be encoded).
-    fn record(
-        &mut self,
-        plate: &PerAxis<f64>,
-        now_ns: u64,
-        period_ns: u64,
-        out: &mut [u8; MAX_RECORD],
-    ) -> usize {
+    fn record(&mut self, plate: &PerAxis<f64>, now_ns: u64, out: &mut [u8; MAX_RECORD]) -> usize {
         let ([roll, pitch, heading], heave_m) = self.observe(plate);
         match self.format {
             SensorFormat::Tss1 => {
-                let c = |v: f64, lim: f64| v.clamp(-lim, lim);
-                match Tss1::from_si(
+                let c = |v: f64| v.clamp(-99.99, 99.99);
+                let t = Tss1::from_si(
                     0.0,
                     0.0,
-                    c(heave_m, 99.99),
+                    c(heave_m),
                     Tss1Status::FullyAided,
-                    c(roll, 99.99),
-                    c(pitch, 99.99),
-                ) {
+                    c(roll),
+                    c(pitch),
+                );
+                match t {
                     Ok(t) => {
                         out[..super::tss1::RECORD_LEN].copy_from_slice(&t.encode());
                         super::tss1::RECORD_LEN
@@ -432,66 +428,87 @@ impl Emitter {
                     Err(_) => 0,
                 }
             }
-            SensorFormat::Pashr => {
-                let acc = self.sim.noise_deg.clamp(0.0, 9.999);
-                let p = nmea::Pashr {
-                    time: UtcTime::from_unix_ns(self.start_unix_ns.saturating_add(now_ns)),
-                    heading_deg: heading,
-                    roll_deg: roll.clamp(-90.0, 90.0),
-                    pitch_deg: pitch.clamp(-90.0, 90.0),
-                    heave_m: heave_m.clamp(-99.0, 99.0),
-                    roll_accuracy_deg: acc,
-                    pitch_accuracy_deg: acc,
-                    heading_accuracy_deg: acc,
-                    aiding: nmea::aiding::GNSS,
-                    imu: nmea::imu::OK,
-                };
-                let mut buf = SentenceBuf::new();
-                match p.write_to(&mut buf) {
-                    Ok(b) => {
-                        out[..b.len()].copy_from_slice(b);
-                        b.len()
-                    }
-                    Err(_) => 0,
-                }
-            }
-            SensorFormat::Witmotion => {
-                // In -180..180 (not -180..=180: +180 deg is beyond the int16's 32767).
-                let yaw = (heading + 180.0).rem_euclid(360.0) - 180.0;
-                let angles = [roll, pitch, yaw];
-                let dt_s = period_ns as f64 / 1e9;
-                let rate = self.last_angles_deg.map_or([0.0; 3], |l| {
-                    [0, 1, 2].map(|i| wrap_pi((angles[i] - l[i]).to_radians()).to_degrees() / dt_s)
-                });
-                self.last_angles_deg = Some(angles);
-                let raw = |v: [f64; 3], fs: f64, fourth: i16| {
-                    let r = v.map(|x| witmotion::to_raw(x, fs));
-                    [r[0], r[1], r[2], fourth]
-                };
-                let packets = [
-                    Packet {
-                        kind: witmotion::TYPE_ACCEL,
-                        values: raw(
-                            [0.0, 0.0, witmotion::G_MPS2],
-                            witmotion::ACCEL_FULL_SCALE_MPS2,
-                            2500,
-                        ),
-                    },
-                    Packet {
-                        kind: witmotion::TYPE_RATE,
-                        values: raw(rate, witmotion::RATE_FULL_SCALE_DEG_S, 2500),
-                    },
-                    Packet {
-                        kind: witmotion::TYPE_ANGLE,
-                        values: raw(angles, witmotion::ANGLE_FULL_SCALE_DEG, 0),
-                    },
-                ];
-                for (k, p) in packets.iter().enumerate() {
-                    let at = k * witmotion::PACKET_LEN;
-                    out[at..at + witmotion::PACKET_LEN].copy_from_slice(&p.encode());
-                }
-                3 * witmotion::PACKET_LEN
-            }
+            SensorFormat::Pashr => self.pashr(roll, pitch, heading, heave_m, now_ns, out),
+            SensorFormat::Witmotion => self.witmotion(roll, pitch, heading, now_ns, out),
         }
+    }
+
+    fn pashr(
+        &self,
+        roll: f64,
+        pitch: f64,
+        heading: f64,
+        heave_m: f64,
+        now_ns: u64,
+        out: &mut [u8; MAX_RECORD],
+    ) -> usize {
+        let acc = self.sim.noise_deg.clamp(0.0, 9.999);
+        let p = nmea::Pashr {
+            time: UtcTime::from_unix_ns(self.start_unix_ns.saturating_add(now_ns)),
+            heading_deg: heading,
+            roll_deg: roll.clamp(-90.0, 90.0),
+            pitch_deg: pitch.clamp(-90.0, 90.0),
+            heave_m: heave_m.clamp(-99.0, 99.0),
+            roll_accuracy_deg: acc,
+            pitch_accuracy_deg: acc,
+            heading_accuracy_deg: acc,
+            aiding: nmea::aiding::GNSS,
+            imu: nmea::imu::OK,
+        };
+        let mut buf = SentenceBuf::new();
+        match p.write_to(&mut buf) {
+            Ok(b) => {
+                out[..b.len()].copy_from_slice(b);
+                b.len()
+            }
+            Err(_) => 0,
+        }
+    }
+
+    /// Acceleration (1 g up), angular rate (the angles' change since the last sample over the
+    /// time between them) and angle packets.
+    fn witmotion(
+        &mut self,
+        roll: f64,
+        pitch: f64,
+        heading: f64,
+        now_ns: u64,
+        out: &mut [u8; MAX_RECORD],
+    ) -> usize {
+        // In -180..180 (not -180..=180: +180 deg is beyond the int16's 32767).
+        let yaw = (heading + 180.0).rem_euclid(360.0) - 180.0;
+        let angles = [roll, pitch, yaw];
+        let rate = match self.last_angles {
+            Some((l, at_ns)) if now_ns > at_ns => {
+                let dt_s = (now_ns - at_ns) as f64 / 1e9;
+                [0, 1, 2].map(|i| wrap_pi((angles[i] - l[i]).to_radians()).to_degrees() / dt_s)
+            }
+            _ => [0.0; 3],
+        };
+        self.last_angles = Some((angles, now_ns));
+        let raw = |v: [f64; 3], fs: f64, fourth: i16| {
+            let r = v.map(|x| witmotion::to_raw(x, fs));
+            [r[0], r[1], r[2], fourth]
+        };
+        let up = [0.0, 0.0, witmotion::G_MPS2];
+        let packets = [
+            (
+                witmotion::TYPE_ACCEL,
+                raw(up, witmotion::ACCEL_FULL_SCALE_MPS2, 2500),
+            ),
+            (
+                witmotion::TYPE_RATE,
+                raw(rate, witmotion::RATE_FULL_SCALE_DEG_S, 2500),
+            ),
+            (
+                witmotion::TYPE_ANGLE,
+                raw(angles, witmotion::ANGLE_FULL_SCALE_DEG, 0),
+            ),
+        ];
+        for (k, (kind, values)) in packets.into_iter().enumerate() {
+            let at = k * witmotion::PACKET_LEN;
+            out[at..at + witmotion::PACKET_LEN].copy_from_slice(&Packet { kind, values }.encode());
+        }
+        3 * witmotion::PACKET_LEN
     }
 }
