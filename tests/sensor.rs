@@ -383,3 +383,41 @@ fn a_silent_sensor_is_reported() {
     }
     assert_eq!(input.stop().silences, 2);
 }
+
+// Bytes that run into a record (no line end) make it bad: the sample is lost, the lockstep
+// wait gives up once after its patience and counts it unseen, and the waits after it do not
+// wait for it again.
+#[test]
+fn a_lost_sample_costs_one_patience() {
+    let clock = ManualClock::new();
+    let shared: SharedClock = Arc::new(clock.clone());
+    let text = "[sensor]\nport = \"PTY\"\nformat = \"tss1\"\n";
+    let (sensor, pty) = {
+        let _lock = pty_lock();
+        VirtualSensor::on_pty(
+            &config(text),
+            shared.clone(),
+            START_UNIX_NS,
+            plate_on(shared.clone()),
+        )
+        .expect("virtual sensor")
+    };
+    let input = SensorInput::start(
+        &config(&text.replace("PTY", &pty.path)),
+        shared.clone(),
+        START_UNIX_NS,
+    )
+    .expect("input");
+    lockstep(&clock, &sensor, &input, Duration::from_millis(10), 0.5);
+    sensor.inject(b"junk");
+    clock.advance(Duration::from_millis(50));
+    assert!(
+        !wait_caught_up(&sensor, &input, Duration::from_millis(300)),
+        "the record after the junk is bad"
+    );
+    lockstep(&clock, &sensor, &input, Duration::from_millis(10), 1.0);
+    let stats = sensor.stop();
+    assert_eq!((stats.emitted, stats.unseen), (21, 1), "{stats:?}");
+    let input = input.stop();
+    assert_eq!((input.records, input.bad_records), (20, 1), "{input:?}");
+}

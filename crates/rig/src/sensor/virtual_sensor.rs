@@ -76,6 +76,10 @@ pub struct VirtualSensorStats {
     pub emitted: u64,
     /// Samples whose write or send failed (the line full, nobody listening).
     pub failed: u64,
+    /// Samples emitted that the input had not decoded when [`wait_caught_up`] ran out of
+    /// patience (lost, or made bad by bytes injected into the line); later waits no longer
+    /// wait for them.
+    pub unseen: u64,
 }
 
 #[derive(Default)]
@@ -83,6 +87,7 @@ struct Shared {
     observed: AtomicU64,
     emitted: AtomicU64,
     failed: AtomicU64,
+    unseen: AtomicU64,
     /// Clock time (ns) of the last emitted sample's emission, + 1 (0: none yet).
     emitted_through_ns: AtomicU64,
     /// Clock time (ns) through which everything due has been done, + 1 (0: not started).
@@ -253,6 +258,7 @@ impl VirtualSensor {
             observed: g(&self.shared.observed),
             emitted: g(&self.shared.emitted),
             failed: g(&self.shared.failed),
+            unseen: g(&self.shared.unseen),
         }
     }
 
@@ -305,7 +311,10 @@ fn ns(d: Duration) -> u64 {
 
 /// Waits, at most `patience` of wall time, until the virtual sensor has observed and emitted
 /// everything due by the clock's current time and `input` has decoded every sample it emitted.
-/// True when caught up. Cheap when nothing is due: two atomic reads.
+/// True when caught up. Cheap when nothing is due: a few atomic reads. False when the patience
+/// ran out: the samples the input has not decoded by then are taken as lost
+/// ([`VirtualSensorStats::unseen`]), so that one lost sample does not make every later call
+/// wait its whole patience.
 pub fn wait_caught_up(sensor: &VirtualSensor, input: &SensorInput, patience: Duration) -> bool {
     let now_ns = ns(sensor.clock.now());
     let begun = Instant::now();
@@ -331,7 +340,13 @@ pub fn wait_caught_up(sensor: &VirtualSensor, input: &SensorInput, patience: Dur
         }
     }
     let emitted = sensor.emitted();
-    wait(&|| input.records() >= emitted)
+    let unseen = &sensor.shared.unseen;
+    let seen = || input.records() + unseen.load(Ordering::SeqCst) >= emitted;
+    if wait(&seen) {
+        return true;
+    }
+    unseen.fetch_max(emitted.saturating_sub(input.records()), Ordering::SeqCst);
+    false
 }
 
 fn run(mut e: Emitter, clock: &SharedClock, plate: &PlateFn, mut sink: Sink, s: &Shared) {
