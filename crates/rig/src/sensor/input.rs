@@ -185,7 +185,10 @@ impl SensorInput {
             tx,
             counters: counters.clone(),
             first_bad: first_bad.clone(),
-            decoder: StreamDecoder::new(config.format),
+            decoder: match config.input {
+                SensorEndpoint::Udp(_) => StreamDecoder::for_datagrams(config.format),
+                SensorEndpoint::Serial { .. } => StreamDecoder::new(config.format),
+            },
             mapper: Mapper::new(config.mount),
             format: config.format,
             latency_s: config.latency_ms / 1e3,

@@ -1,8 +1,9 @@
 //! A byte stream of one sensor format into samples: [`StreamDecoder`]. Lines for the ASCII
 //! formats (TSS1, `$PASHR`), packets for WitMotion; fixed buffers, no allocation per record.
 //!
-//! Bytes before the first record boundary of a stream (the input opened mid-record) are
-//! skipped, not bad, when they do not start like a record. After that every line that does not
+//! Bytes before the first record boundary of a serial stream (the input opened mid-record) are
+//! skipped, not bad, when they do not start like a record (datagrams hold whole records:
+//! [`StreamDecoder::for_datagrams`] skips nothing). After that every line that does not
 //! decode, and every run of bytes outside a valid WitMotion packet, is one [`BadRecord`]. Valid
 //! records that carry no sample (`$HEHDT` or any other NMEA sentence with a good checksum among
 //! the PASHR, a WitMotion time or magnetic-field packet) are [`Decoded::Other`].
@@ -53,6 +54,15 @@ impl StreamDecoder {
             packets: PacketStream::new(),
             accel_mps2: [None; 3],
             rate_rad_s: [None; 3],
+        }
+    }
+
+    /// A decoder of datagrams (UDP): each holds whole records, so nothing at the start is
+    /// taken as the tail of a record sent before (every line counts from the first).
+    pub fn for_datagrams(format: SensorFormat) -> StreamDecoder {
+        StreamDecoder {
+            synced: true,
+            ..StreamDecoder::new(format)
         }
     }
 
@@ -251,6 +261,23 @@ mod tests {
     use super::super::witmotion::{Packet, TYPE_ACCEL, TYPE_ANGLE, TYPE_RATE};
     use super::*;
     use proptest::prelude::*;
+
+    // A datagram decoder counts a first line that is not a record as bad; a serial one skips
+    // it as the tail of a record sent before it opened.
+    #[test]
+    fn datagrams_skip_nothing() {
+        for (d, bad) in [
+            (StreamDecoder::new(SensorFormat::Tss1), 0),
+            (StreamDecoder::for_datagrams(SensorFormat::Tss1), 1),
+        ] {
+            let mut d = d;
+            let mut n = 0;
+            d.push(b"0325  0319\r\n", &mut |x| {
+                n += usize::from(matches!(x, Decoded::Bad(_)))
+            });
+            assert_eq!(n, bad);
+        }
+    }
 
     fn decode(format: SensorFormat, bytes: &[u8]) -> Vec<Decoded> {
         let mut d = StreamDecoder::new(format);
