@@ -421,3 +421,46 @@ fn a_lost_sample_costs_one_patience() {
     let input = input.stop();
     assert_eq!((input.records, input.bad_records), (20, 1), "{input:?}");
 }
+
+// The lockstep's cost, for docs/PERFORMANCE.md (not a check: it prints): ten minutes of sea
+// time in 256 Hz ticks with a 20 Hz TSS1 sensor on a pty, against the same ticks alone.
+// `cargo test --release --test tests sensor::lockstep_cost -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn lockstep_cost() {
+    let clock = ManualClock::new();
+    let shared: SharedClock = Arc::new(clock.clone());
+    let text = "[sensor]\nport = \"PTY\"\nformat = \"tss1\"\n";
+    let (sensor, pty) = {
+        let _lock = pty_lock();
+        VirtualSensor::on_pty(
+            &config(text),
+            shared.clone(),
+            START_UNIX_NS,
+            plate_on(shared.clone()),
+        )
+        .expect("virtual sensor")
+    };
+    let input = SensorInput::start(
+        &config(&text.replace("PTY", &pty.path)),
+        shared.clone(),
+        START_UNIX_NS,
+    )
+    .expect("input");
+    let ticks = 600 * 256;
+    let step = Duration::from_nanos(1_000_000_000 / 256);
+    let begun = std::time::Instant::now();
+    let mut n = 0usize;
+    for _ in 0..ticks {
+        clock.advance(step);
+        assert!(wait_caught_up(&sensor, &input, PATIENCE));
+        n += input.drain().count();
+    }
+    let wall = begun.elapsed();
+    println!(
+        "{ticks} ticks, {n} samples: {:.2} s wall for 600 s of sea time ({:.1} us per tick, {:.0} us per sample)",
+        wall.as_secs_f64(),
+        wall.as_secs_f64() * 1e6 / f64::from(ticks),
+        wall.as_secs_f64() * 1e6 / n as f64
+    );
+}
