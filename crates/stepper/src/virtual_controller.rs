@@ -26,13 +26,17 @@ use crate::protocol::{
     peek_seq,
 };
 
+mod axis_model;
 mod in_memory;
+pub mod plant;
 
+use axis_model::{AxisModel, PlantRun};
 pub use crate::clock::{Clock, ManualClock, SystemClock};
 pub use in_memory::{InMemoryController, InMemoryHandle};
+pub use plant::{Mode, PlantAxis, PlantParams, PullOut};
 
 /// The physical model of one axis of the virtual controller, microsteps.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct VirtualAxis {
     /// Name (for logs).
     pub name: String,
@@ -46,6 +50,9 @@ pub struct VirtualAxis {
     pub physical_start_usteps: i64,
     /// Counter value at power-up.
     pub counter_start_usteps: i64,
+    /// The virtual plant behind the counter ([`plant`]; None: ideal, the plate is where the
+    /// counter says, as it always was).
+    pub plant: Option<PlantAxis>,
 }
 
 impl VirtualAxis {
@@ -60,7 +67,15 @@ impl VirtualAxis {
             step_rate_ceiling_usteps_per_s: axis.max_rate_usteps_per_s().saturating_mul(2),
             physical_start_usteps: neutral,
             counter_start_usteps: neutral,
+            plant: None,
         }
+    }
+
+    /// The same with the plant `params` (in `axis`'s SI units) behind it; the ideal plant
+    /// leaves it as it is.
+    pub fn with_plant(mut self, params: &PlantParams, axis: &Axis) -> Self {
+        self.plant = PlantAxis::new(params, axis);
+        self
     }
 }
 
@@ -172,10 +187,20 @@ pub struct VirtualStats {
 }
 
 /// The state of one axis as last published by the controller thread.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct AxisSnapshot {
-    /// Physical position, microsteps.
+    /// Physical position of the step train (where the counter says the axis is, in physical
+    /// coordinates), microsteps.
     pub physical_usteps: i64,
+    /// The motor shaft's true position, microsteps (physical; with the step in progress):
+    /// the step train less the steps lost ([`plant`]). `physical_usteps` on an ideal plant.
+    pub shaft_usteps: f64,
+    /// The plate's true position, microsteps (physical), at the plant's last internal step
+    /// ([`plant::PLANT_STEP_NS`]; [`VirtualController::plate_now`] reads it at the clock's
+    /// time). `physical_usteps` on an ideal plant.
+    pub plate_usteps: f64,
+    /// Steps the motor lost (issued while it slipped), microsteps.
+    pub lost_usteps: f64,
     /// Counter (what `P` reports), microsteps.
     pub counter_usteps: i64,
     /// Target (counter coordinates), microsteps.
@@ -185,7 +210,7 @@ pub struct AxisSnapshot {
 }
 
 /// What the controller thread last published.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Snapshot {
     /// Both axes.
     pub axes: [AxisSnapshot; 2],
@@ -224,6 +249,9 @@ pub enum VirtualError {
 }
 
 struct Shared {
+    /// The model: the serving thread (or the in-memory host) and [`VirtualController::plate_now`]
+    /// take turns; nobody holds it while a reply waits for its line time.
+    model: Mutex<Model>,
     faults: Mutex<FaultState>,
     snapshot: Mutex<Snapshot>,
     stop: AtomicBool,
@@ -253,17 +281,17 @@ impl VirtualController {
     {
         let id = Identity::new(PROTOCOL_VERSION, 2, &config.name)
             .ok_or_else(|| VirtualError::BadName(config.name.clone()))?;
+        let model = Model::new(&config, id);
         let shared = Arc::new(Shared {
+            snapshot: Mutex::new(model.snapshot()),
+            model: Mutex::new(model),
             faults: Mutex::new(FaultState::default()),
-            snapshot: Mutex::new(Snapshot::default()),
             stop: AtomicBool::new(false),
         });
-        let mut model = Model::new(&config, id);
-        *lock(&shared.snapshot) = model.snapshot();
         let thread_shared = Arc::clone(&shared);
         let thread = std::thread::Builder::new()
             .name(format!("vctl-{}", config.name))
-            .spawn(move || serve(port, config, &mut model, &thread_shared))
+            .spawn(move || serve(port, config, &thread_shared))
             .map_err(VirtualError::Spawn)?;
         Ok(Self {
             shared,
@@ -318,6 +346,14 @@ impl VirtualController {
         *lock(&self.shared.snapshot)
     }
 
+    /// The true plate position of both axes at the clock's time now, microsteps (physical
+    /// coordinates, slot order): the model is advanced to `clock.now()` under its lock (as a
+    /// poll would, so the counter's integration is unchanged) and the plant read there. Safe
+    /// from any thread, e.g. a virtual sensor's.
+    pub fn plate_now(&self) -> [f64; 2] {
+        lock(&self.shared.model).plate_now()
+    }
+
     /// Whether the thread has ended (hang-up, peer gone, or error).
     pub fn is_finished(&self) -> bool {
         self.thread.as_ref().is_none_or(|t| t.is_finished())
@@ -342,127 +378,6 @@ impl Drop for VirtualController {
     }
 }
 
-#[derive(Debug, Clone)]
-struct AxisModel {
-    phys: VirtualAxis,
-    configured: Option<(WireTravel, u32)>,
-    physical: i64,
-    /// counter = physical - origin
-    origin: i64,
-    target: i64,
-    rate: u32,
-    rate_clamped: bool,
-    /// Fractional steps, in units of 1e-9 microstep.
-    accum: u128,
-    homing: Option<u32>,
-    homed: bool,
-    /// The lower switch never trips ([`Fault::DeadSwitches`]).
-    dead_min: bool,
-}
-
-impl AxisModel {
-    fn switch_min(&self) -> Option<i64> {
-        self.phys.switch_min_usteps.filter(|_| !self.dead_min)
-    }
-
-    fn counter(&self) -> i64 {
-        self.physical - self.origin
-    }
-
-    fn at_min(&self) -> bool {
-        self.switch_min().is_some_and(|s| self.physical <= s)
-    }
-
-    fn at_max(&self) -> bool {
-        self.phys
-            .switch_max_usteps
-            .is_some_and(|s| self.physical >= s)
-    }
-
-    fn halt(&mut self) {
-        self.target = self.counter();
-        self.homing = None;
-        self.accum = 0;
-    }
-
-    fn advance(&mut self, elapsed_ns: u128, running: bool) {
-        if !running {
-            self.accum = 0;
-            return;
-        }
-        let (dir, rate, remaining) = match self.homing {
-            Some(rate) => (-1i64, rate, u128::MAX),
-            None => {
-                let gap = self.target - self.counter();
-                (gap.signum(), self.rate, u128::from(gap.unsigned_abs()))
-            }
-        };
-        if dir == 0 || rate == 0 {
-            self.accum = 0;
-            return;
-        }
-        self.accum += u128::from(rate) * elapsed_ns;
-        let steps = (self.accum / 1_000_000_000).min(remaining);
-        self.accum -= steps * 1_000_000_000;
-        if steps == remaining {
-            self.accum = 0;
-        }
-        let steps = i64::try_from(steps).unwrap_or(i64::MAX);
-        let mut next = self.physical.saturating_add(dir.saturating_mul(steps));
-        if let Some(s) = self.switch_min().filter(|&s| dir < 0 && next <= s) {
-            next = s;
-            self.physical = next;
-            if self.homing.is_some() {
-                // The switch is the reference: from now on counter == physical.
-                self.origin = 0;
-                self.homed = true;
-            }
-            self.halt();
-            return;
-        }
-        if let Some(s) = self
-            .phys
-            .switch_max_usteps
-            .filter(|&s| dir > 0 && next >= s)
-        {
-            next = s;
-            self.physical = next;
-            self.halt();
-            return;
-        }
-        self.physical = next;
-    }
-
-    fn status(&self, enabled: bool, estop: bool) -> AxisStatus {
-        let mut s = 0u8;
-        if enabled {
-            s |= AxisStatus::ENABLED;
-        }
-        if self.homing.is_some() || (enabled && self.target != self.counter()) {
-            s |= AxisStatus::MOVING;
-        }
-        if self.homed {
-            s |= AxisStatus::HOMED;
-        }
-        if self.at_min() {
-            s |= AxisStatus::LIMIT_MIN;
-        }
-        if self.at_max() {
-            s |= AxisStatus::LIMIT_MAX;
-        }
-        if self.rate_clamped {
-            s |= AxisStatus::RATE_CLAMPED;
-        }
-        if estop {
-            s |= AxisStatus::ESTOP;
-        }
-        if self.homing.is_some() {
-            s |= AxisStatus::HOMING;
-        }
-        AxisStatus(s)
-    }
-}
-
 /// The host's side of a virtual controller's pseudo-terminal ([`VirtualController::on_pty_path`]).
 #[derive(Debug)]
 pub struct PtyEndpoint {
@@ -475,6 +390,7 @@ pub struct PtyEndpoint {
 
 struct Model {
     id: Identity,
+    clock: Arc<dyn Clock>,
     axes: [AxisModel; 2],
     enabled: bool,
     estop: bool,
@@ -488,7 +404,11 @@ fn err(code: ErrorCode, axis: u8) -> Reply {
 
 impl Model {
     fn new(config: &VirtualConfig, id: Identity) -> Self {
+        let last = config.clock.now();
+        let t_ns = u64::try_from(last.as_nanos()).unwrap_or(u64::MAX);
         let axes = config.axes.clone().map(|phys| AxisModel {
+            plant: (phys.plant)
+                .map(|p| PlantRun::new(p, phys.physical_start_usteps as f64, t_ns)),
             physical: phys.physical_start_usteps,
             origin: phys.physical_start_usteps - phys.counter_start_usteps,
             target: phys.counter_start_usteps,
@@ -503,21 +423,29 @@ impl Model {
         });
         Self {
             id,
+            clock: Arc::clone(&config.clock),
             axes,
             enabled: false,
             estop: false,
-            last: config.clock.now(),
+            last,
             stats: VirtualStats::default(),
         }
     }
 
     fn update(&mut self, now: Duration) {
-        let elapsed = now.saturating_sub(self.last).as_nanos();
+        let ns = |d: Duration| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX);
+        let (t0, t1) = (ns(self.last), ns(now.max(self.last)));
         self.last = now.max(self.last);
         let running = self.enabled && !self.estop;
         for a in &mut self.axes {
-            a.advance(elapsed, running);
+            a.advance(t0, t1, running);
         }
+    }
+
+    /// [`VirtualController::plate_now`]: advanced to the clock's time, then read.
+    fn plate_now(&mut self) -> [f64; 2] {
+        self.update(self.clock.now());
+        [self.axes[0].plate_now(), self.axes[1].plate_now()]
     }
 
     fn feedback(&self) -> Feedback {
@@ -535,11 +463,17 @@ impl Model {
     }
 
     fn snapshot(&self) -> Snapshot {
-        let ax = |a: &AxisModel| AxisSnapshot {
+        let ax = |a: &AxisModel| {
+            let (shaft, plate, lost) = a.true_state();
+            AxisSnapshot {
             physical_usteps: a.physical,
+            shaft_usteps: shaft,
+            plate_usteps: plate,
+            lost_usteps: lost,
             counter_usteps: a.counter(),
             target_usteps: a.target,
             status: a.status(self.enabled, self.estop),
+            }
         };
         Snapshot {
             axes: [ax(&self.axes[0]), ax(&self.axes[1])],
@@ -651,6 +585,7 @@ impl Model {
             a.target = t;
             a.rate = m.rate_usteps_per_s.min(ceiling);
             a.rate_clamped = m.rate_usteps_per_s > ceiling;
+            a.frame(new_dir as f64 * f64::from(a.rate));
         }
         self.stats.moves += 1;
         Reply::Position(fb)
@@ -673,7 +608,9 @@ impl Model {
             return err(ErrorCode::Rate, n);
         }
         a.accum = 0;
-        a.homing = Some(rate_usteps_per_s.min(a.phys.step_rate_ceiling_usteps_per_s));
+        let rate = rate_usteps_per_s.min(a.phys.step_rate_ceiling_usteps_per_s);
+        a.homing = Some(rate);
+        a.frame(-f64::from(rate));
         Reply::Ok
     }
 }
@@ -681,7 +618,6 @@ impl Model {
 fn serve<P: serialport::SerialPort>(
     mut port: P,
     config: VirtualConfig,
-    model: &mut Model,
     shared: &Shared,
 ) -> Result<VirtualStats, VirtualError> {
     port.set_timeout(config.poll_interval)
@@ -707,6 +643,7 @@ fn serve<P: serialport::SerialPort>(
                         | io::ErrorKind::Interrupted
                 ) =>
             {
+                let mut model = lock(&shared.model);
                 model.update(config.clock.now());
                 *lock(&shared.snapshot) = model.snapshot();
                 continue;
@@ -722,11 +659,11 @@ fn serve<P: serialport::SerialPort>(
                 Assembled::Pending => continue,
                 Assembled::Dropped(_) => {
                     // Garbage between lines: counted, not answered (there is no line to answer).
-                    model.stats.bad_lines += 1;
+                    lock(&shared.model).stats.bad_lines += 1;
                     (line_start, line_bytes) = (None, 0);
                     continue;
                 }
-                Assembled::Line(line) => match answer_line(line, &config, model, shared) {
+                Assembled::Line(line) => match answer_line(line, &config, shared) {
                     Some(reply) => reply,
                     None => {
                         (line_start, line_bytes) = (None, 0);
@@ -734,7 +671,7 @@ fn serve<P: serialport::SerialPort>(
                     }
                 },
             };
-            *lock(&shared.snapshot) = model.snapshot();
+            publish(shared);
             let Ok(len) = encode_reply(reply.0, &reply.1, &mut out) else {
                 continue;
             };
@@ -743,18 +680,23 @@ fn serve<P: serialport::SerialPort>(
             if !send_reply(
                 &mut port,
                 &config,
-                model,
                 shared,
                 &mut out[..len],
                 started,
                 command_bytes,
             ) {
-                return Ok(model.stats);
+                return Ok(lock(&shared.model).stats);
             }
         }
     }
+    publish(shared);
+    Ok(lock(&shared.model).stats)
+}
+
+/// Publishes the model's snapshot.
+fn publish(shared: &Shared) {
+    let model = lock(&shared.model);
     *lock(&shared.snapshot) = model.snapshot();
-    Ok(model.stats)
 }
 
 /// One complete line from the host, executed: its sequence number and reply, or None when the
@@ -762,9 +704,9 @@ fn serve<P: serialport::SerialPort>(
 fn answer_line(
     line: &[u8],
     config: &VirtualConfig,
-    model: &mut Model,
     shared: &Shared,
 ) -> Option<(Option<u8>, Reply)> {
+    let mut model = lock(&shared.model);
     if lock(&shared.faults).stalled {
         model.stats.ignored_while_stalled += 1;
         return None;
@@ -792,7 +734,6 @@ fn answer_line(
 fn send_reply<P: serialport::SerialPort>(
     port: &mut P,
     config: &VirtualConfig,
-    model: &mut Model,
     shared: &Shared,
     out: &mut [u8],
     started: Duration,
@@ -821,25 +762,25 @@ fn send_reply<P: serialport::SerialPort>(
         )
     };
     if drop {
-        model.stats.dropped += 1;
+        lock(&shared.model).stats.dropped += 1;
         return true;
     }
     if corrupt {
         // A printable byte with bit 0 flipped stays printable and never becomes a line
         // end or a start byte, so the line arrives whole and fails its CRC.
         out[out.len() / 2] ^= 0x01;
-        model.stats.corrupted += 1;
+        lock(&shared.model).stats.corrupted += 1;
     }
     if let Some(d) = delay {
-        model.stats.delayed += 1;
+        lock(&shared.model).stats.delayed += 1;
         std::thread::sleep(d);
     }
     if port.write_all(out).is_err() {
-        *lock(&shared.snapshot) = model.snapshot();
+        publish(shared);
         return false;
     }
-    model.stats.replies += 1;
-    *lock(&shared.snapshot) = model.snapshot();
+    lock(&shared.model).stats.replies += 1;
+    publish(shared);
     true
 }
 

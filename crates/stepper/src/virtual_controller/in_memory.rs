@@ -29,7 +29,8 @@ use crate::protocol::{
 /// [`VirtualController`]: super::VirtualController
 /// [`LineTiming`]: super::LineTiming
 pub struct InMemoryController {
-    model: Model,
+    /// The controller's name (for Debug).
+    id: Identity,
     clock: Arc<dyn Clock>,
     asm: LineAssembler,
     /// Reply bytes the host has not read yet.
@@ -46,7 +47,7 @@ pub struct InMemoryHandle {
 impl std::fmt::Debug for InMemoryController {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("InMemoryController")
-            .field("name", &self.model.id)
+            .field("name", &self.id)
             .finish_non_exhaustive()
     }
 }
@@ -64,8 +65,9 @@ impl InMemoryController {
             .ok_or_else(|| VirtualError::BadName(config.name.clone()))?;
         let model = Model::new(&config, id);
         let shared = Arc::new(Shared {
-            faults: Mutex::new(FaultState::default()),
             snapshot: Mutex::new(model.snapshot()),
+            model: Mutex::new(model),
+            faults: Mutex::new(FaultState::default()),
             stop: AtomicBool::new(false),
         });
         let handle = InMemoryHandle {
@@ -73,7 +75,7 @@ impl InMemoryController {
         };
         Ok((
             Self {
-                model,
+                id,
                 clock: config.clock,
                 asm: LineAssembler::new(),
                 out: std::collections::VecDeque::new(),
@@ -87,23 +89,24 @@ impl InMemoryController {
     ///
     /// [`VirtualController`]: super::VirtualController
     fn handle_line(&mut self, line: &[u8]) {
+        let mut model = lock(&self.shared.model);
         let mut f = lock(&self.shared.faults);
         if f.stalled {
-            self.model.stats.ignored_while_stalled += 1;
+            model.stats.ignored_while_stalled += 1;
             return;
         }
         if f.dead_switches {
-            for a in &mut self.model.axes {
+            for a in &mut model.axes {
                 a.dead_min = true;
             }
         }
         let (seq, reply) = match decode_command(line) {
             Ok((seq, cmd)) => {
-                self.model.update(self.clock.now());
-                (Some(seq), self.model.execute(cmd))
+                model.update(self.clock.now());
+                (Some(seq), model.execute(cmd))
             }
             Err(e) => {
-                self.model.stats.bad_lines += 1;
+                model.stats.bad_lines += 1;
                 (peek_seq(line), err(e.wire_code(), 0))
             }
         };
@@ -113,21 +116,22 @@ impl InMemoryController {
         };
         if f.drop > 0 {
             f.drop -= 1;
-            self.model.stats.dropped += 1;
+            model.stats.dropped += 1;
             return;
         }
         if f.corrupt > 0 {
             f.corrupt -= 1;
             // As the serving thread does: a printable byte with bit 0 flipped stays printable.
             out[len / 2] ^= 0x01;
-            self.model.stats.corrupted += 1;
+            model.stats.corrupted += 1;
         }
         self.out.extend(&out[..len]);
-        self.model.stats.replies += 1;
+        model.stats.replies += 1;
     }
 
     fn publish(&self) {
-        *lock(&self.shared.snapshot) = self.model.snapshot();
+        let model = lock(&self.shared.model);
+        *lock(&self.shared.snapshot) = model.snapshot();
     }
 
     fn hung_up(&self) -> bool {
@@ -145,7 +149,7 @@ impl crate::transport::Transport for InMemoryController {
         for &b in bytes {
             match self.asm.push(b) {
                 Assembled::Pending => {}
-                Assembled::Dropped(_) => self.model.stats.bad_lines += 1,
+                Assembled::Dropped(_) => lock(&self.shared.model).stats.bad_lines += 1,
                 Assembled::Line(line) => {
                     let mut copy = [0u8; MAX_LINE];
                     let n = line.len().min(MAX_LINE);
@@ -170,7 +174,7 @@ impl crate::transport::Transport for InMemoryController {
         }
         if self.out.is_empty() {
             // The model moves on while the host waits, as the serving thread's polls do.
-            self.model.update(self.clock.now());
+            lock(&self.shared.model).update(self.clock.now());
             self.publish();
             if !self.clock.is_simulated() {
                 std::thread::sleep(timeout);
@@ -205,5 +209,11 @@ impl InMemoryHandle {
     /// The state after the last line the controller handled (or the last empty read).
     pub fn snapshot(&self) -> Snapshot {
         *lock(&self.shared.snapshot)
+    }
+
+    /// The true plate position of both axes at the clock's time now, microsteps (physical,
+    /// slot order), as [`super::VirtualController::plate_now`].
+    pub fn plate_now(&self) -> [f64; 2] {
+        lock(&self.shared.model).plate_now()
     }
 }
