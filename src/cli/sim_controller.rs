@@ -4,7 +4,10 @@ use super::{print_stdout, stop_on_signals};
 use plan::input::{CommandLineError, InputError};
 use std::process::ExitCode;
 use std::time::Duration;
-use stepper::virtual_controller::{LineTiming, VirtualStats, serve_sim_controller};
+use format::axes::{AxisId, PerAxis};
+use stepper::virtual_controller::{
+    LineTiming, PlantParams, VirtualStats, serve_sim_controller_with_plant,
+};
 
 /// The flags of `platformd sim-controller` (its help text is the variant's in `main.rs`).
 #[derive(clap::Args, Debug)]
@@ -19,6 +22,11 @@ pub struct Args {
     /// Time from a command's last byte to the reply's first, ms.
     #[arg(long, default_value_t = 0.0)]
     answer_ms: f64,
+    /// A TOML file of `[plant.NAME]` tables (as in the platform config): the virtual plant
+    /// behind the axes (backlash, compliance, dead band, pull-out; docs/sensor.md). The counter
+    /// still reports the steps issued. Default: the ideal plant.
+    #[arg(long, value_name = "FILE")]
+    plant: Option<std::path::PathBuf>,
 }
 
 /// Runs it until SIGTERM or SIGINT; the pty's path is printed first.
@@ -30,9 +38,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         baud: args.baud,
         answer_latency,
     });
+    let plant: PerAxis<PlantParams> = match &args.plant {
+        Some(path) => daemon::sim::plant_config::load_plant_file(path)?,
+        None => PerAxis::default(),
+    };
     let stop = stop_on_signals()?;
     let names: Vec<&str> = args.axes.iter().map(String::as_str).collect();
-    let stats = serve_sim_controller(&names, line, &stop, |path| {
+    let plant_of = |name: &str| AxisId::from_name(name).map(|id| plant[id]).unwrap_or_default();
+    let stats = serve_sim_controller_with_plant(&names, line, plant_of, &stop, |path| {
         let _ = print_stdout(&format!("{path}\n"));
     })
     .map_err(|e| InputError::file(std::path::Path::new("--axes"), e.to_string()))?;

@@ -36,6 +36,7 @@ struct RawConfig {
     homing: Option<plan::platform::HomingSection>,
     live: Option<crate::live::config::LiveSection>,
     status_interval_s: Option<Spanned<f64>>,
+    plant: Option<crate::sim::plant_config::PlantSection>,
 }
 
 /// The validated platform config.
@@ -71,6 +72,8 @@ pub struct Config {
     pub live: crate::live::config::LiveConfig,
     /// How often a status line is printed when stderr is not a terminal, s.
     pub status_interval_s: f64,
+    /// The virtual plant behind each axis under `--simulate` (`[plant.NAME]`; ideal by default).
+    pub plant: format::axes::PerAxis<stepper::virtual_controller::PlantParams>,
 }
 
 impl Config {
@@ -98,6 +101,7 @@ impl Config {
             ),
             live: crate::live::config::LiveConfig::default(),
             status_interval_s: DEFAULT_STATUS_INTERVAL_S,
+            plant: format::axes::PerAxis::default(),
         }
     }
 
@@ -162,6 +166,9 @@ impl Config {
             "status_interval_s",
             DEFAULT_STATUS_INTERVAL_S,
         )?;
+        if let Some(p) = &raw.plant {
+            c.plant = p.resolve(path, text)?;
+        }
         Ok(c)
     }
 }

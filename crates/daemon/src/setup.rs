@@ -55,6 +55,8 @@ pub struct Setup {
     /// Which axes are homed before move-to-start, how fast, and the phase's timeout
     /// (`crate::homing`; [`crate::homing::Homing::none`] with `--no-home`).
     pub homing: crate::homing::Homing,
+    /// The virtual plant behind each axis under `--simulate` (`[plant.NAME]`, SI).
+    pub plant: PerAxis<stepper::virtual_controller::PlantParams>,
 }
 
 impl Setup {
@@ -135,6 +137,7 @@ impl Setup {
             planners,
             links: PerController(to_array(links)),
             notes,
+            plant: config.plant,
         })
     }
 

@@ -585,7 +585,7 @@ impl Model {
             a.target = t;
             a.rate = m.rate_usteps_per_s.min(ceiling);
             a.rate_clamped = m.rate_usteps_per_s > ceiling;
-            a.frame(new_dir as f64 * f64::from(a.rate));
+            a.frame(new_dir as f64 * f64::from(a.rate), false);
         }
         self.stats.moves += 1;
         Reply::Position(fb)
@@ -610,7 +610,7 @@ impl Model {
         a.accum = 0;
         let rate = rate_usteps_per_s.min(a.phys.step_rate_ceiling_usteps_per_s);
         a.homing = Some(rate);
-        a.frame(-f64::from(rate));
+        a.frame(-f64::from(rate), true);
         Reply::Ok
     }
 }
@@ -796,6 +796,18 @@ pub fn serve_sim_controller(
     stop: &AtomicBool,
     ready: impl FnOnce(&str),
 ) -> Result<VirtualStats, VirtualError> {
+    serve_sim_controller_with_plant(axes, line, |_| PlantParams::default(), stop, ready)
+}
+
+/// As [`serve_sim_controller`], with the virtual plant `plant(name)` (SI units of the named
+/// axis) behind each of the two axes (`sim-controller --plant FILE`).
+pub fn serve_sim_controller_with_plant(
+    axes: &[&str],
+    line: Option<LineTiming>,
+    plant: impl Fn(&str) -> PlantParams,
+    stop: &AtomicBool,
+    ready: impl FnOnce(&str),
+) -> Result<VirtualStats, VirtualError> {
     let names: Vec<&str> = if axes.is_empty() {
         vec!["level", "lift"]
     } else {
@@ -814,6 +826,10 @@ pub fn serve_sim_controller(
     let a = find(names[0])?.validate()?;
     let b = find(names[1])?.validate()?;
     let mut config = VirtualConfig::for_axes(&format!("sim-{}-{}", names[0], names[1]), &a, &b);
+    config.axes = [
+        VirtualAxis::from_axis(&a).with_plant(&plant(names[0]), &a),
+        VirtualAxis::from_axis(&b).with_plant(&plant(names[1]), &b),
+    ];
     config.line = line;
     let (ctl, pty) = VirtualController::on_pty_path(config)?;
     ready(&pty.path);

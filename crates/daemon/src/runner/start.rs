@@ -280,8 +280,9 @@ fn start_simulation(
         } else {
             Simulation::paced(setup)
         };
-        Some(Simulation::start(
+        Some(Simulation::start_with_plant(
             &setup.axes,
+            &setup.plant,
             lines,
             opts.fast.then(|| clock.clone()),
         )?)

@@ -58,6 +58,7 @@ impl AxisModel {
         self.accum = 0;
         if let Some(p) = &mut self.plant {
             p.slipping = false;
+            p.pull_off = false;
             p.frame_rate = 0.0;
         }
     }
@@ -73,7 +74,9 @@ impl AxisModel {
 
     /// The direction, rate and remaining microsteps of the step train (0 rate: standing).
     fn motion(&self) -> (i64, u32, u128) {
+        let pull_off = self.plant.as_ref().is_some_and(|p| p.pull_off);
         match self.homing {
+            Some(rate) if pull_off => (1i64, rate, u128::MAX),
             Some(rate) => (-1i64, rate, u128::MAX),
             None => {
                 let gap = self.target - self.counter();
@@ -185,33 +188,45 @@ impl AxisModel {
     }
 
     /// One grid step of the plant with the shaft at `shaft`, and the switches on the plate
-    /// while the train moves toward them (`dir`).
+    /// while the train moves toward them (`dir`). Homing with a plant backs off the lower
+    /// switch once it trips, at the homing rate, and latches where it releases: the counter
+    /// reads the switch position there (a homing cycle with pull-off; the plate is then off
+    /// the switch with the backlash taken up toward the travel, so the first move up moves it).
     fn grid_step(&mut self, shaft: f64, dir: i64) {
         let Some(p) = &mut self.plant else { return };
         p.state = p.axis.grid_step(&p.state, shaft);
         p.grid_ns += PLANT_STEP_NS;
         p.settle();
-        let x = p.state.plate;
-        let min = self.switch_min().filter(|&s| dir < 0 && x <= s as f64);
+        let (x, pull_off) = (p.state.plate, p.pull_off);
+        let min = self.switch_min();
         let max = (self.phys.switch_max_usteps).filter(|&s| dir > 0 && x >= s as f64);
-        if let Some(s) = min {
-            if self.homing.is_some() {
+        match (min, self.homing.is_some(), pull_off) {
+            (Some(s), true, false) if x <= s as f64 => {
+                self.accum = 0;
+                if let Some(p) = &mut self.plant {
+                    p.pull_off = true;
+                }
+            }
+            (Some(s), true, true) if x > s as f64 => {
                 // The switch is the reference: the counter reads its position from now on.
                 self.origin = self.physical - s;
                 self.homed = true;
+                self.halt();
             }
-            self.halt();
-        } else if max.is_some() {
-            self.halt();
+            (Some(s), false, _) if dir < 0 && x <= s as f64 => self.halt(),
+            _ if max.is_some() => self.halt(),
+            _ => {}
         }
     }
 
-    /// A new commanded signed step rate at model time (a move-to frame or the start of homing):
-    /// the pull-out check of [`PlantAxis::slips`].
-    pub(super) fn frame(&mut self, signed_rate: f64) {
+    /// A new commanded signed step rate at model time (a move-to frame, or the start of homing
+    /// with `homing`): the pull-out check of [`PlantAxis::slips`]. A homing run starts at once
+    /// at its (slow) rate, as a motor does below its start-stop rate: only the rate is checked.
+    pub(super) fn frame(&mut self, signed_rate: f64, homing: bool) {
         let Some(p) = &mut self.plant else { return };
         let dt_s = p.t_ns.saturating_sub(p.frame_ns) as f64 * 1e-9;
-        p.slipping = p.axis.slips(signed_rate, p.frame_rate, dt_s);
+        let previous = if homing { signed_rate } else { p.frame_rate };
+        p.slipping = p.axis.slips(signed_rate, previous, dt_s);
         p.frame_rate = signed_rate;
         p.frame_ns = p.t_ns;
     }
@@ -286,6 +301,8 @@ pub(super) struct PlantRun {
     lost: f64,
     /// The motor slips until the next frame.
     slipping: bool,
+    /// Homing backs off the tripped lower switch.
+    pull_off: bool,
     /// The last frame's signed step rate, microsteps/s, and its time, ns.
     frame_rate: f64,
     frame_ns: u64,
@@ -301,6 +318,7 @@ impl PlantRun {
             t_ns,
             lost: 0.0,
             slipping: false,
+            pull_off: false,
             frame_rate: 0.0,
             frame_ns: t_ns,
         }

@@ -16,7 +16,7 @@
 //!    The demand of a move-to frame is its signed step rate `v_k` and the rate change from the
 //!    previous frame over the time between them, `a_k = |v_k - v_{k-1}| / (t_k - t_{k-1})`
 //!    (the frames' rates are what the step generator was told; the start of a move from rest
-//!    counts as a change from 0). A frame with `|v_k| >= v_po` or `a_k > a_max(v_k)` makes the
+//!    counts as a change from 0; a homing run is checked against the rate only). A frame with `|v_k| >= v_po` or `a_k > a_max(v_k)` makes the
 //!    rotor slip: every step issued until the next frame (or a halt) is lost, the counter
 //!    advances and the shaft stands. A frame under the curve is followed exactly.
 //! 3. **Backlash** `b`: the gear (nut, worm wheel) output `g` is dragged by the shaft through a

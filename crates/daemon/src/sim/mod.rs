@@ -1,12 +1,18 @@
 //! `--simulate`: virtual controllers (the protocol's reference implementation) serving
-//! pseudo-terminal pairs; the daemon opens their paths like real serial ports.
+//! pseudo-terminal pairs; the daemon opens their paths like real serial ports. Behind each
+//! axis a virtual plant (`[plant.NAME]`, [`plant_config`]; ideal without one) whose true plate
+//! [`Simulation::plate_pose_now`] reads.
 
 use anyhow::Context;
-use format::axes::{ControllerId, PerAxis, PerController};
+use format::axes::{AxisId, ControllerId, PerAxis, PerController};
 use std::sync::Arc;
 use stepper::axis::Axis;
 use stepper::clock::SharedClock;
-use stepper::virtual_controller::{LineTiming, VirtualConfig, VirtualController};
+use stepper::virtual_controller::{
+    LineTiming, PlantParams, VirtualAxis, VirtualConfig, VirtualController,
+};
+
+pub mod plant_config;
 
 /// Virtual controllers serving pty pairs.
 #[derive(Debug)]
@@ -15,15 +21,28 @@ pub struct Simulation {
     pub controllers: PerController<Arc<VirtualController>>,
     /// Paths a host opens.
     pub paths: PerController<String>,
+    /// Each axis's display units per microstep (mm or deg per microstep).
+    units_per_ustep: PerAxis<f64>,
     /// The ptys' slave sides, held open while the simulation runs.
     _ptys: Vec<stepper::virtual_controller::PtyEndpoint>,
 }
 
 impl Simulation {
     /// Starts virtual controllers for `axes` (validated), on `clock` (None: the real clock),
-    /// keeping each line's timing at `lines` (None: answer at once).
+    /// keeping each line's timing at `lines` (None: answer at once); ideal plants.
     pub fn start(
         axes: &PerAxis<Axis>,
+        lines: PerController<Option<LineTiming>>,
+        clock: Option<SharedClock>,
+    ) -> anyhow::Result<Simulation> {
+        Simulation::start_with_plant(axes, &PerAxis::default(), lines, clock)
+    }
+
+    /// As [`Simulation::start`], with the virtual plant `plant` behind each axis (SI units,
+    /// `[plant.NAME]`; the default is the ideal plant, exactly as [`Simulation::start`]).
+    pub fn start_with_plant(
+        axes: &PerAxis<Axis>,
+        plant: &PerAxis<PlantParams>,
         lines: PerController<Option<LineTiming>>,
         clock: Option<SharedClock>,
     ) -> anyhow::Result<Simulation> {
@@ -33,6 +52,11 @@ impl Simulation {
         for c in ControllerId::ALL {
             let [a, b] = axes.of(c);
             let mut cfg = VirtualConfig::for_axes(&Simulation::name(c), a, b);
+            let [pa, pb] = plant.of(c);
+            cfg.axes = [
+                VirtualAxis::from_axis(a).with_plant(pa, a),
+                VirtualAxis::from_axis(b).with_plant(pb, b),
+            ];
             if let Some(clock) = &clock {
                 cfg.clock = clock.clone();
             }
@@ -54,8 +78,32 @@ impl Simulation {
         Ok(Simulation {
             controllers: PerController([a, b]),
             paths: PerController([pa, pb]),
+            units_per_ustep: axes.map(|id, a| id.kind().display().1 / a.usteps_per_unit()),
             _ptys: ptys,
         })
+    }
+
+    /// The true plate pose of every axis at the clock's time now, in the axes' display units
+    /// (mm on level and lift, deg on swing and rotary), in the axes' own coordinates (the
+    /// travel's, as the counter reads them once homed): each controller's model is advanced to
+    /// `clock.now()` under its lock and its plant read
+    /// ([`stepper::virtual_controller::VirtualController::plate_now`]). Callable from any
+    /// thread through an `Arc<Simulation>`; no allocation.
+    pub fn plate_pose_now(&self) -> PerAxis<f64> {
+        let mut out = PerAxis([0.0; 4]);
+        for c in ControllerId::ALL {
+            let plate = self.controllers[c].plate_now();
+            for (slot, id) in c.axes().into_iter().enumerate() {
+                out.0[id.index()] = plate[slot] * self.units_per_ustep[id];
+            }
+        }
+        out
+    }
+
+    /// As [`Simulation::plate_pose_now`], in SI (m or rad).
+    pub fn plate_pose_now_si(&self) -> PerAxis<f64> {
+        let mm_or_deg = self.plate_pose_now();
+        PerAxis::from_fn(|id: AxisId| mm_or_deg[id] / id.kind().display().1)
     }
 
     /// The name controller `c`'s virtual controller reports (`sim-a`, `sim-b`).
