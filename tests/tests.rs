@@ -16,6 +16,7 @@ mod log_files;
 mod no_panic;
 mod offline;
 mod papercuts;
+mod plant;
 mod realtime;
 mod rig;
 mod safety;

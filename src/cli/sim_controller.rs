@@ -1,10 +1,10 @@
 //! `platformd sim-controller`: a virtual two-axis controller on a new pseudo-terminal.
 
 use super::{print_stdout, stop_on_signals};
+use format::axes::{AxisId, PerAxis};
 use plan::input::{CommandLineError, InputError};
 use std::process::ExitCode;
 use std::time::Duration;
-use format::axes::{AxisId, PerAxis};
 use stepper::virtual_controller::{
     LineTiming, PlantParams, VirtualStats, serve_sim_controller_with_plant,
 };
@@ -44,7 +44,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     };
     let stop = stop_on_signals()?;
     let names: Vec<&str> = args.axes.iter().map(String::as_str).collect();
-    let plant_of = |name: &str| AxisId::from_name(name).map(|id| plant[id]).unwrap_or_default();
+    let plant_of = |name: &str| {
+        AxisId::from_name(name)
+            .map(|id| plant[id])
+            .unwrap_or_default()
+    };
     let stats = serve_sim_controller_with_plant(&names, line, plant_of, &stop, |path| {
         let _ = print_stdout(&format!("{path}\n"));
     })

@@ -328,6 +328,24 @@ mod tests {
         assert_eq!(e.key.as_deref(), Some("homing.timeout_s"), "{e}");
     }
 
+    // [plant.NAME] reaches the config in SI, ideal without it; errors are located in the
+    // platform config as in a --plant file (sim::plant_config has the full range tests).
+    #[test]
+    fn plant_tables_are_parsed_and_checked() {
+        use format::axes::AxisId;
+        assert!(parse("").expect("ok").plant.values().all(|p| p.is_ideal()));
+        let c = parse("tick_hz = 50\n[plant.swing]\nbacklash_deg = 0.1\n").expect("ok");
+        let swing = c.plant[AxisId::Swing];
+        assert!((swing.backlash_m_or_rad - 0.1f64.to_radians()).abs() < 1e-15);
+        assert!(c.plant[AxisId::Lift].is_ideal());
+        let e = parse("tick_hz = 50\n[plant.lift]\ndeadband_mm = 20\n").expect_err("too wide");
+        assert_eq!(
+            (e.key.as_deref(), e.line_col),
+            (Some("plant.lift.deadband_mm"), Some((3, 15)))
+        );
+        assert!(e.message.contains("0 ..= 10 mm"), "{e}");
+    }
+
     #[test]
     fn realtime_table_is_parsed_and_checked() {
         assert!(parse("").expect("ok").realtime.is_off());

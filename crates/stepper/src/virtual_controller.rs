@@ -30,8 +30,8 @@ mod axis_model;
 mod in_memory;
 pub mod plant;
 
-use axis_model::{AxisModel, PlantRun};
 pub use crate::clock::{Clock, ManualClock, SystemClock};
+use axis_model::{AxisModel, PlantRun};
 pub use in_memory::{InMemoryController, InMemoryHandle};
 pub use plant::{Mode, PlantAxis, PlantParams, PullOut};
 
@@ -199,7 +199,8 @@ pub struct AxisSnapshot {
     /// ([`plant::PLANT_STEP_NS`]; [`VirtualController::plate_now`] reads it at the clock's
     /// time). `physical_usteps` on an ideal plant.
     pub plate_usteps: f64,
-    /// Steps the motor lost (issued while it slipped), microsteps.
+    /// Steps the motor lost (issued while it slipped), signed, microsteps: counter minus
+    /// shaft. The losses of opposite strokes cancel in position.
     pub lost_usteps: f64,
     /// Counter (what `P` reports), microsteps.
     pub counter_usteps: i64,
@@ -407,8 +408,7 @@ impl Model {
         let last = config.clock.now();
         let t_ns = u64::try_from(last.as_nanos()).unwrap_or(u64::MAX);
         let axes = config.axes.clone().map(|phys| AxisModel {
-            plant: (phys.plant)
-                .map(|p| PlantRun::new(p, phys.physical_start_usteps as f64, t_ns)),
+            plant: (phys.plant).map(|p| PlantRun::new(p, phys.physical_start_usteps as f64, t_ns)),
             physical: phys.physical_start_usteps,
             origin: phys.physical_start_usteps - phys.counter_start_usteps,
             target: phys.counter_start_usteps,
@@ -466,13 +466,13 @@ impl Model {
         let ax = |a: &AxisModel| {
             let (shaft, plate, lost) = a.true_state();
             AxisSnapshot {
-            physical_usteps: a.physical,
-            shaft_usteps: shaft,
-            plate_usteps: plate,
-            lost_usteps: lost,
-            counter_usteps: a.counter(),
-            target_usteps: a.target,
-            status: a.status(self.enabled, self.estop),
+                physical_usteps: a.physical,
+                shaft_usteps: shaft,
+                plate_usteps: plate,
+                lost_usteps: lost,
+                counter_usteps: a.counter(),
+                target_usteps: a.target,
+                status: a.status(self.enabled, self.estop),
             }
         };
         Snapshot {

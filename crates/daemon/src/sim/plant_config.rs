@@ -8,8 +8,8 @@ use format::axes::{AxisId, PerAxis};
 use plan::input::{InputError, Located, from_toml};
 use serde::Deserialize;
 use std::path::Path;
-use stepper::virtual_controller::{Mode, PlantParams, PullOut};
 use stepper::virtual_controller::plant::{DEFAULT_DAMPING_RATIO, MAX_NATURAL_HZ};
+use stepper::virtual_controller::{Mode, PlantParams, PullOut};
 use toml::Spanned;
 
 /// Largest backlash and dead band, mm or deg.
@@ -172,13 +172,28 @@ fn axis_params(at: &Located<'_>, id: AxisId, k: &Keys<'_>) -> Result<PlantParams
     let damping = ranged(at, k.values[3], &key(3), (0.0, true, MAX_DAMPING), "")?;
     let speed_unit = format!("{u}/s");
     let accel_unit = format!("{u}/s^2");
-    let speed = ranged(at, k.values[4], &key(4), (0.0, true, MAX_PULLOUT_SPEED), &speed_unit)?;
-    let accel = ranged(at, k.values[5], &key(5), (0.0, true, MAX_PULLOUT_ACCEL), &accel_unit)?;
+    let speed = ranged(
+        at,
+        k.values[4],
+        &key(4),
+        (0.0, true, MAX_PULLOUT_SPEED),
+        &speed_unit,
+    )?;
+    let accel = ranged(
+        at,
+        k.values[5],
+        &key(5),
+        (0.0, true, MAX_PULLOUT_ACCEL),
+        &accel_unit,
+    )?;
     if let (None, Some(s)) = (natural_hz, k.values[3]) {
         return Err(at.err(
             s.span(),
             &key(3),
-            format!("a damping ratio needs the mode's {} (0 < natural_hz <= {MAX_NATURAL_HZ})", key(2)),
+            format!(
+                "a damping ratio needs the mode's {} (0 < natural_hz <= {MAX_NATURAL_HZ})",
+                key(2)
+            ),
         ));
     }
     let mode = natural_hz.map(|f| Mode {
@@ -278,7 +293,10 @@ mod tests {
         assert!(e.message.contains("roll"), "{e}");
         let e = parse("[plant.rotary]\npullout_accel_deg_s2 = 0\n").expect_err("zero");
         assert_eq!(e.key.as_deref(), Some("plant.rotary.pullout_accel_deg_s2"));
-        assert!(parse("[axes.level]\n").is_err(), "a plant file has only [plant]");
+        assert!(
+            parse("[axes.level]\n").is_err(),
+            "a plant file has only [plant]"
+        );
         let e = parse("[plant.level]\nbacklash_mm = nan\n").expect_err("nan");
         assert!(e.message.contains("out of range"), "{e}");
     }

@@ -1,8 +1,8 @@
 //! One axis of the virtual controller: its step counter and, behind it, the virtual plant
 //! ([`super::plant`]) when the axis has one.
 
-use super::plant::{PLANT_STEP_NS, PlantAxis, PlantState};
 use super::VirtualAxis;
+use super::plant::{PLANT_STEP_NS, PlantAxis, PlantState};
 use crate::protocol::{AxisStatus, WireTravel};
 
 #[derive(Debug, Clone)]
@@ -220,11 +220,19 @@ impl AxisModel {
     }
 
     /// A new commanded signed step rate at model time (a move-to frame, or the start of homing
-    /// with `homing`): the pull-out check of [`PlantAxis::slips`]. A homing run starts at once
-    /// at its (slow) rate, as a motor does below its start-stop rate: only the rate is checked.
+    /// with `homing`): the pull-out check of [`PlantAxis::slips`]. The rate change is taken over
+    /// the frame's own duration, its distance over its rate (the time the rate is meant to
+    /// hold: one tick for a streamed frame, whatever the line's jitter), or over the time since
+    /// the last frame for a frame that stops the axis. A homing run starts at once at its
+    /// (slow) rate, as a motor does below its start-stop rate: only the rate is checked.
     pub(super) fn frame(&mut self, signed_rate: f64, homing: bool) {
+        let gap = (self.target - self.counter()).unsigned_abs() as f64;
         let Some(p) = &mut self.plant else { return };
-        let dt_s = p.t_ns.saturating_sub(p.frame_ns) as f64 * 1e-9;
+        let dt_s = if signed_rate != 0.0 && gap > 0.0 {
+            gap / signed_rate.abs()
+        } else {
+            p.t_ns.saturating_sub(p.frame_ns) as f64 * 1e-9
+        };
         let previous = if homing { signed_rate } else { p.frame_rate };
         p.slipping = p.axis.slips(signed_rate, previous, dt_s);
         p.frame_rate = signed_rate;
@@ -285,7 +293,6 @@ impl AxisModel {
         AxisStatus(s)
     }
 }
-
 
 /// The plant of one axis while it runs: its parameters, its state at the last grid point, and
 /// what the pull-out check and the shaft need.

@@ -14,9 +14,11 @@
 //!
 //!    with `v_po` the pull-out rate (no torque left) and `a_po` the acceleration at standstill.
 //!    The demand of a move-to frame is its signed step rate `v_k` and the rate change from the
-//!    previous frame over the time between them, `a_k = |v_k - v_{k-1}| / (t_k - t_{k-1})`
-//!    (the frames' rates are what the step generator was told; the start of a move from rest
-//!    counts as a change from 0; a homing run is checked against the rate only). A frame with `|v_k| >= v_po` or `a_k > a_max(v_k)` makes the
+//!    previous frame over the frame's own duration `T_k = |n_k - c| / |v_k|` (its distance from
+//!    the counter `c` over its rate: one tick for a streamed frame, `r_k = ceil(|d_k| / dt)`),
+//!    `a_k = |v_k - v_{k-1}| / T_k` (the frames' rates are what the step generator was told; a
+//!    move from rest is a change from 0; a frame that stops the axis takes the time since the
+//!    previous frame; a homing run is checked against the rate only). A frame with `|v_k| >= v_po` or `a_k > a_max(v_k)` makes the
 //!    rotor slip: every step issued until the next frame (or a halt) is lost, the counter
 //!    advances and the shaft stands. A frame under the curve is followed exactly.
 //! 3. **Backlash** `b`: the gear (nut, worm wheel) output `g` is dragged by the shaft through a
@@ -283,7 +285,15 @@ impl PlantAxis {
         };
         let shift = d * dir;
         let tr = transition.unwrap_or_else(|| Transition::new(mode.w, mode.zeta, dt_s));
-        let (x1, v1) = forced(&tr, mode, state.plate, state.velocity, u0 - shift, u1 - shift, dt_s);
+        let (x1, v1) = forced(
+            &tr,
+            mode,
+            state.plate,
+            state.velocity,
+            u0 - shift,
+            u1 - shift,
+            dt_s,
+        );
         if d > 0.0 && v1 * dir <= 0.0 && (u1 - x1).abs() <= d {
             // The plate stopped within the step and friction holds it.
             return PlantState {
@@ -368,7 +378,10 @@ mod tests {
                     * (1.0
                         - (-zeta * w * t).exp()
                             * ((wd * t).cos() + zeta * w / wd * (wd * t).sin()));
-                assert!((xi - want).abs() < 1e-9, "f {f} zeta {zeta} t {t}: {xi} vs {want}");
+                assert!(
+                    (xi - want).abs() < 1e-9,
+                    "f {f} zeta {zeta} t {t}: {xi} vs {want}"
+                );
             }
             let (peak_i, peak) = x
                 .iter()
@@ -377,10 +390,16 @@ mod tests {
             let overshoot = peak / 100.0 - 1.0;
             let want = (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
             // The peak is sampled on the grid, within half a step of the true one.
-            assert!((overshoot - want).abs() < 1e-2 * want, "{overshoot} vs {want}");
+            assert!(
+                (overshoot - want).abs() < 1e-2 * want,
+                "{overshoot} vs {want}"
+            );
             let t_peak = (peak_i + 1) as f64 * PLANT_STEP_NS as f64 * 1e-9;
             let period_half = std::f64::consts::PI / wd;
-            assert!((t_peak - period_half).abs() <= PLANT_STEP_NS as f64 * 1e-9, "{t_peak}");
+            assert!(
+                (t_peak - period_half).abs() <= PLANT_STEP_NS as f64 * 1e-9,
+                "{t_peak}"
+            );
         }
     }
 
@@ -411,7 +430,10 @@ mod tests {
         let dt = PLANT_STEP_NS as f64 * 1e-9;
         let half = p.step(&s, 12.0, 0.3 * dt);
         let rest = p.step(&half, 40.0, 0.7 * dt);
-        assert!((whole.plate - rest.plate).abs() < 1e-9, "{whole:?} {rest:?}");
+        assert!(
+            (whole.plate - rest.plate).abs() < 1e-9,
+            "{whole:?} {rest:?}"
+        );
         assert!((whole.velocity - rest.velocity).abs() < 1e-6);
     }
 
@@ -472,7 +494,10 @@ mod tests {
             }
             // Dragged to within the dead band of the input, and held there: a rigid axis at
             // 50 - d, a compliant one where its overshoot stopped.
-            assert!((s.plate - 50.0).abs() <= 10.0 + 1e-9 && s.plate >= 40.0 - 1e-9, "{s:?}");
+            assert!(
+                (s.plate - 50.0).abs() <= 10.0 + 1e-9 && s.plate >= 40.0 - 1e-9,
+                "{s:?}"
+            );
             assert!(s.stuck, "{s:?}");
         }
     }
