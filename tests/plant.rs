@@ -526,3 +526,83 @@ proptest! {
         prop_assert!(lost.iter().all(|&l| l > 0.0), "{:?}", lost);
     }
 }
+
+// `platformd sim-controller --plant FILE`: a bad key is a located error, exit 2; a good file puts
+// the plant behind the served axes, seen through the protocol where it shows: lift's lower
+// switch acts on the plate, which a 5 mm dead band holds 5 mm above the shaft on a downward
+// move, so with the counter at travel_min the switch is not pressed (it is without the plant).
+#[test]
+fn sim_controller_takes_a_plant_file() {
+    use crate::util::{SimController, platformd_bin, temp_dir};
+
+    let dir = temp_dir("plant_sim_controller");
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[plant.lift]\nnatural_hz = 900\n").expect("write");
+    let out = std::process::Command::new(platformd_bin())
+        .args(["sim-controller", "--axes", "swing,lift", "--plant"])
+        .arg(&bad)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("bad.toml:2:14") && err.contains("plant.lift.natural_hz"),
+        "{err}"
+    );
+    assert!(err.contains("<= 200 Hz"), "{err}");
+
+    let good = dir.join("plant.toml");
+    std::fs::write(&good, "[plant.lift]\ndeadband_mm = 5\n").expect("write");
+    let plant = good.to_str().expect("utf-8 path");
+    for with_plant in [false, true] {
+        let mut args = vec!["--axes", "swing,lift", "--baud", "0"];
+        if with_plant {
+            args.extend(["--plant", plant]);
+        }
+        let fb = down_to_travel_min(&SimController::start(&args));
+        assert_eq!(fb.positions_usteps[1], 0, "the counter reads travel_min");
+        assert_eq!(
+            fb.status[1].has(AxisStatus::LIMIT_MIN),
+            !with_plant,
+            "plant {with_plant}: {:?}",
+            fb.status[1]
+        );
+    }
+}
+
+/// Drives lift from neutral down to its travel_min (0) on a sim-controller process, and the
+/// feedback once it stands.
+fn down_to_travel_min(sim: &crate::util::SimController) -> stepper::protocol::Feedback {
+    let transport = {
+        let _guard = pty_lock();
+        SerialTransport::open(&sim.path, 115_200).expect("open the printed path")
+    };
+    let mut r = Rig {
+        ctl: Controller::new(transport, link()),
+        clock: ManualClock::new(),
+        axes: axes(),
+    };
+    handshake(&mut r);
+    r.ctl
+        .move_to([
+            AxisMove {
+                target_usteps: 0,
+                rate_usteps_per_s: 0,
+            },
+            AxisMove {
+                target_usteps: 0,
+                rate_usteps_per_s: 12_800,
+            },
+        ])
+        .expect("down to the switch");
+    let mut fb = r.ctl.query().expect("query");
+    // Real time: 37.5 mm at 16 mm/s; polled until the axis stands (no bound asserted).
+    for _ in 0..600 {
+        if !fb.status[1].has(AxisStatus::MOVING) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        fb = r.ctl.query().expect("query");
+    }
+    fb
+}
