@@ -36,6 +36,7 @@ struct RawConfig {
     homing: Option<plan::platform::HomingSection>,
     live: Option<crate::live::config::LiveSection>,
     status_interval_s: Option<Spanned<f64>>,
+    plant: Option<crate::sim::plant_config::PlantSection>,
 }
 
 /// The validated platform config.
@@ -71,6 +72,8 @@ pub struct Config {
     pub live: crate::live::config::LiveConfig,
     /// How often a status line is printed when stderr is not a terminal, s.
     pub status_interval_s: f64,
+    /// The virtual plant behind each axis under `--simulate` (`[plant.NAME]`; ideal by default).
+    pub plant: format::axes::PerAxis<stepper::virtual_controller::PlantParams>,
 }
 
 impl Config {
@@ -98,6 +101,7 @@ impl Config {
             ),
             live: crate::live::config::LiveConfig::default(),
             status_interval_s: DEFAULT_STATUS_INTERVAL_S,
+            plant: format::axes::PerAxis::default(),
         }
     }
 
@@ -162,6 +166,9 @@ impl Config {
             "status_interval_s",
             DEFAULT_STATUS_INTERVAL_S,
         )?;
+        if let Some(p) = &raw.plant {
+            c.plant = p.resolve(path, text)?;
+        }
         Ok(c)
     }
 }
@@ -319,6 +326,24 @@ mod tests {
         assert!(e.message.contains("<= 16"), "{e}");
         let e = parse("[homing]\ntimeout_s = 0.5\n").expect_err("too short");
         assert_eq!(e.key.as_deref(), Some("homing.timeout_s"), "{e}");
+    }
+
+    // [plant.NAME] reaches the config in SI, ideal without it; errors are located in the
+    // platform config as in a --plant file (sim::plant_config has the full range tests).
+    #[test]
+    fn plant_tables_are_parsed_and_checked() {
+        use format::axes::AxisId;
+        assert!(parse("").expect("ok").plant.values().all(|p| p.is_ideal()));
+        let c = parse("tick_hz = 50\n[plant.swing]\nbacklash_deg = 0.1\n").expect("ok");
+        let swing = c.plant[AxisId::Swing];
+        assert!((swing.backlash_m_or_rad - 0.1f64.to_radians()).abs() < 1e-15);
+        assert!(c.plant[AxisId::Lift].is_ideal());
+        let e = parse("tick_hz = 50\n[plant.lift]\ndeadband_mm = 20\n").expect_err("too wide");
+        assert_eq!(
+            (e.key.as_deref(), e.line_col),
+            (Some("plant.lift.deadband_mm"), Some((3, 15)))
+        );
+        assert!(e.message.contains("0 ..= 10 mm"), "{e}");
     }
 
     #[test]
