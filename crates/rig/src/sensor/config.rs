@@ -30,6 +30,9 @@
 //! latency_ms = 0              # default: [sensor] latency_ms
 //! seed = 1
 //! ```
+//!
+//! `[sensor.divergence]` is the daemon's (its divergence monitor): [`SensorSection`] carries it
+//! through, typed by the caller, and this module does not look at it.
 
 use super::mount::{AxisMount, Mount, Quantity, default_axis, fits};
 use crate::feed::{Endpoint, Locator};
@@ -161,9 +164,11 @@ struct Doc {
 }
 
 /// `[sensor]` of the platform config as written (validated by [`SensorConfig::from_section`]).
+/// `D` is the type of `[sensor.divergence]`, which belongs to the caller (the daemon's
+/// divergence monitor) and is not looked at here; any table is accepted by default.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SensorSection {
+#[serde(deny_unknown_fields, bound(deserialize = "D: Deserialize<'de>"))]
+pub struct SensorSection<D = toml::Value> {
     udp: Option<Spanned<String>>,
     port: Option<Spanned<String>>,
     baud: Option<Spanned<i64>>,
@@ -174,6 +179,8 @@ pub struct SensorSection {
     silent_is_fault: Option<bool>,
     mount: Option<RawMount>,
     sim: Option<RawSim>,
+    /// `[sensor.divergence]`, for the caller to read.
+    pub divergence: Option<D>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -226,8 +233,8 @@ impl SensorConfig {
 
     /// The `[sensor]` table as the platform config's one parse read it (`text`, from `file`),
     /// validated as [`SensorConfig::from_toml`] says.
-    pub fn from_section(
-        raw: &Spanned<SensorSection>,
+    pub fn from_section<D>(
+        raw: &Spanned<SensorSection<D>>,
         file: &Path,
         text: &str,
         neutral: PerAxis<f64>,
@@ -298,9 +305,9 @@ impl SensorConfig {
 
 /// On a serial port, whether the line carries `rate_hz` records of `format`: rate x record
 /// bytes x 10 bits <= baud.
-fn line_carries(
+fn line_carries<D>(
     at: &Locator<'_>,
-    raw: &SensorSection,
+    raw: &SensorSection<D>,
     table: std::ops::Range<usize>,
     input: &SensorEndpoint,
     format: SensorFormat,
@@ -474,7 +481,7 @@ fn sim(
             at.err(
                 Some(s.span()),
                 "sim.seed",
-                format!("{} is out of range: allowed >= 0", s.get_ref()),
+                format!("{} is out of range: allowed 0 to 2^63-1", s.get_ref()),
             )
         })?,
     };
@@ -615,6 +622,7 @@ mod tests {
             "[sensor]\nudp = \"127.0.0.1:1\"\nformat = \"tss1\"\n[sensor.sim]\nnoise_deg = -1\n",
         );
         assert_eq!(e.key.as_deref(), Some("sensor.sim.noise_deg"));
+        assert!(cfg("[sensor]\nudp = \"127.0.0.1:1\"\nformat = \"tss1\"\n[sensor.divergence]\nhold_s = 1\n").is_ok());
         let e = err("[sensor]\nudp = \"127.0.0.1:1\"\nformat = \"tss1\"\nbogus = 1\n");
         assert_eq!(e.line_col.map(|l| l.0), Some(4));
     }
