@@ -464,3 +464,37 @@ fn lockstep_cost() {
         wall.as_secs_f64() * 1e6 / n as f64
     );
 }
+
+/// The swing values of a PASHR virtual sensor with 0.05 deg of noise and `seed`, over UDP in
+/// lockstep for 2 s.
+fn noisy_run(seed: u64) -> Vec<f64> {
+    let clock = ManualClock::new();
+    let shared: SharedClock = Arc::new(clock.clone());
+    let cfg = config(&format!(
+        "[sensor]\nudp = \"127.0.0.1:0\"\nformat = \"pashr\"\n[sensor.sim]\nnoise_deg = 0.05\nseed = {seed}\n"
+    ));
+    let input = SensorInput::start(&cfg, shared.clone(), START_UNIX_NS).expect("input");
+    let to = input.local_addr().expect("bound");
+    let sensor = VirtualSensor::on_udp(
+        &cfg,
+        shared.clone(),
+        START_UNIX_NS,
+        plate_on(shared.clone()),
+        to,
+    )
+    .expect("virtual sensor");
+    let events = lockstep(&clock, &sensor, &input, Duration::from_millis(10), 2.0);
+    samples(&events)
+        .iter()
+        .map(|m| m.positions()[AxisId::Swing].expect("swing"))
+        .collect()
+}
+
+// The noise is seeded: the same seed gives the same samples, bit for bit; another seed others.
+#[test]
+fn the_noise_is_deterministic() {
+    let a = noisy_run(11);
+    assert_eq!(a.len(), 41);
+    assert_eq!(a, noisy_run(11));
+    assert_ne!(a, noisy_run(12));
+}
