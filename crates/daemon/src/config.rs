@@ -37,6 +37,7 @@ struct RawConfig {
     live: Option<crate::live::config::LiveSection>,
     status_interval_s: Option<Spanned<f64>>,
     plant: Option<crate::sim::plant_config::PlantSection>,
+    sensor: Option<crate::rig_link::sensor::SensorTable>,
 }
 
 /// The validated platform config.
@@ -74,6 +75,8 @@ pub struct Config {
     pub status_interval_s: f64,
     /// The virtual plant behind each axis under `--simulate` (`[plant.NAME]`; ideal by default).
     pub plant: format::axes::PerAxis<stepper::virtual_controller::PlantParams>,
+    /// The motion sensor on the plate and its divergence bounds (`[sensor]`; None: no table).
+    pub sensor: Option<crate::rig_link::sensor::SensorSetup>,
 }
 
 impl Config {
@@ -102,6 +105,7 @@ impl Config {
             live: crate::live::config::LiveConfig::default(),
             status_interval_s: DEFAULT_STATUS_INTERVAL_S,
             plant: format::axes::PerAxis::default(),
+            sensor: None,
         }
     }
 
@@ -168,6 +172,14 @@ impl Config {
         )?;
         if let Some(p) = &raw.plant {
             c.plant = p.resolve(path, text)?;
+        }
+        if let Some(t) = &raw.sensor {
+            let neutral = format::axes::PerAxis::from_fn(|a: format::axes::AxisId| {
+                c.platform.axes[a.index()].neutral_m_or_rad
+            });
+            c.sensor = Some(crate::rig_link::sensor::SensorSetup::from_section(
+                t, path, text, neutral,
+            )?);
         }
         Ok(c)
     }

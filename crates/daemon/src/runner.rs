@@ -83,6 +83,10 @@ pub enum RunFault {
     /// The model or the kinematics could not give a tick's targets.
     #[error("kinematics: {0}")]
     Kinematics(#[from] kinematics::Error),
+    /// The motion sensor's samples parted from the counters (or it went silent, where that is
+    /// a fault).
+    #[error("{0}")]
+    Sensor(#[from] crate::rig_link::sensor::SensorFault),
     /// A point-to-point move did not end at neutral within its allowance.
     #[error("{phase} did not end at neutral: {off}")]
     NotAtNeutral {
@@ -520,7 +524,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         self.take_replies(&replies, deadline)?;
         if let Some(rig) = &mut self.rig {
             let bearing = self.program.plan().profile.mount.link_bearing_rad;
-            rig.tick(deadline, &self.tel.record, bearing, &self.io.log);
+            rig.tick(deadline, &self.tel.record, bearing, &self.io.log)?;
         }
         let axes = &self.setup.axes;
         if let Some(ep) = self.tel.axes(

@@ -310,7 +310,7 @@ fn start_rig(
     config: &Config,
     setup: &Setup,
     clock: &SharedClock,
-    start_unix_ns: u64,
+    (start_unix_ns, sim): (u64, Option<&Simulation>),
 ) -> anyhow::Result<Option<Rig>> {
     let neutral = |a: AxisId| setup.axes[a].config().neutral_m_or_rad;
     let rig_opts = crate::rig_link::RigOptions {
@@ -319,6 +319,10 @@ fn start_rig(
         sim_terminal: opts
             .sim_terminal
             .then(rig::terminal::sim::SimTerminalConfig::default),
+        sensor: config.sensor.clone(),
+        plate: sim.map(Simulation::plate_fn),
+        period: setup.period,
+        continuous: PerAxis::from_fn(|a: AxisId| setup.axes[a].is_continuous()),
     };
     Rig::start(
         &rig_opts,
@@ -414,7 +418,13 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
         // segment's.
         info.profile_name = p.name().to_owned();
     }
-    let rig = start_rig(opts, &config, &setup, &clock, info.start_unix_ns)?;
+    let rig = start_rig(
+        opts,
+        &config,
+        &setup,
+        &clock,
+        (info.start_unix_ns, sim.as_ref()),
+    )?;
     let log_dir = log_dir(opts, &config);
     // Logs a killed run left behind become complete, indexed files before this run starts.
     let leftovers = format::recover::recover_leftovers(&log_dir);

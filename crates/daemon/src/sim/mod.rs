@@ -100,6 +100,24 @@ impl Simulation {
         out
     }
 
+    /// The true plate in SI (m or rad) as a function another thread calls (the virtual
+    /// sensor's): it holds the controllers, not the simulation.
+    pub fn plate_fn(&self) -> rig::sensor::PlateFn {
+        let controllers = self.controllers.clone();
+        let si_per_ustep =
+            PerAxis::from_fn(|id: AxisId| self.units_per_ustep[id] / id.kind().display().1);
+        std::sync::Arc::new(move || {
+            let mut out = PerAxis([0.0; 4]);
+            for c in ControllerId::ALL {
+                let plate = controllers[c].plate_now();
+                for (slot, id) in c.axes().into_iter().enumerate() {
+                    out.0[id.index()] = plate[slot] * si_per_ustep[id];
+                }
+            }
+            out
+        })
+    }
+
     /// As [`Simulation::plate_pose_now`], in SI (m or rad).
     pub fn plate_pose_now_si(&self) -> PerAxis<f64> {
         let mm_or_deg = self.plate_pose_now();

@@ -11,11 +11,17 @@
 //! and every status it sent has reached the receiver, so the chain keeps the run's time and a
 //! silence is never an artefact of scheduling.
 //!
+//! The motion sensor on the plate ([`sensor`]) belongs to the rig too: its samples are logged
+//! and watched against the counters from the same tick.
+//!
 //! The simulated terminal runs as a thread of the daemon (not a child process): it lives and
 //! ends with the run, needs no process management or port hand-over, and still talks to the
 //! daemon only over loopback UDP sockets, the path a real terminal takes.
 
+pub mod sensor;
+
 use crate::log::LogSender;
+use sensor::{SensorFault, SensorLink, SensorSetup};
 use format::axes::AxisId;
 use format::{Level, LinkState, TickRecord};
 use rig::feed::{
@@ -38,7 +44,7 @@ use stepper::clock::SharedClock;
 pub const SYNC_WAIT: Duration = Duration::from_secs(1);
 
 /// What the rig is asked to run.
-#[derive(Debug, Clone, Default)]
+#[derive(Clone, Default)]
 pub struct RigOptions {
     /// `[feed]`.
     pub feed: Option<FeedConfig>,
@@ -46,6 +52,26 @@ pub struct RigOptions {
     pub terminal: Option<TerminalConfig>,
     /// `--sim-terminal`: the simulated terminal's model.
     pub sim_terminal: Option<SimTerminalConfig>,
+    /// `[sensor]`: the motion sensor on the plate.
+    pub sensor: Option<SensorSetup>,
+    /// `--simulate`: the virtual plant's true plate for the virtual sensor (m or rad).
+    pub plate: Option<rig::sensor::PlateFn>,
+    /// The tick period (sizes the divergence monitor's history).
+    pub period: Duration,
+    /// Which axes are continuous (their divergence wraps at a full turn).
+    pub continuous: format::axes::PerAxis<bool>,
+}
+
+impl std::fmt::Debug for RigOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RigOptions")
+            .field("feed", &self.feed)
+            .field("terminal", &self.terminal)
+            .field("sim_terminal", &self.sim_terminal)
+            .field("sensor", &self.sensor)
+            .field("plate", &self.plate.is_some())
+            .finish()
+    }
 }
 
 /// The rig cannot start (exit status 2: the addresses and ports are the config's).
@@ -61,6 +87,9 @@ pub enum RigError {
     /// The simulated terminal cannot start.
     #[error("--sim-terminal: {0}")]
     Sim(std::io::Error),
+    /// The motion sensor's input (or the virtual sensor) cannot start.
+    #[error("[sensor]: {0}")]
+    Sensor(#[from] rig::sensor::SensorError),
 }
 
 /// The simulated terminal's thread.
@@ -117,6 +146,7 @@ pub struct Rig {
     feed: Option<(Feed, FeedSource, f64)>,
     terminal: Option<Terminal>,
     sim: Option<SimThread>,
+    sensor: Option<SensorLink>,
     simulated_time: bool,
     start_unix_ns: u64,
     neutral: PlatformPose,
@@ -130,6 +160,7 @@ impl std::fmt::Debug for Rig {
             .field("feed", &self.feed.is_some())
             .field("terminal", &self.terminal.is_some())
             .field("sim", &self.sim.is_some())
+            .field("sensor", &self.sensor)
             .finish()
     }
 }
@@ -145,9 +176,24 @@ impl Rig {
         start_unix_ns: u64,
         neutral: PlatformPose,
     ) -> Result<Option<Rig>, RigError> {
-        if opts.feed.is_none() && opts.terminal.is_none() && opts.sim_terminal.is_none() {
+        if opts.feed.is_none()
+            && opts.terminal.is_none()
+            && opts.sim_terminal.is_none()
+            && opts.sensor.is_none()
+        {
             return Ok(None);
         }
+        let sensor = match &opts.sensor {
+            Some(s) => Some(SensorLink::start(
+                s,
+                opts.plate.clone(),
+                clock,
+                start_unix_ns,
+                opts.period,
+                opts.continuous,
+            )?),
+            None => None,
+        };
         let simulated_time = clock.is_simulated();
         let mut terminal_cfg = opts.terminal.clone();
         let mut feed_cfg = opts.feed.clone();
@@ -193,6 +239,7 @@ impl Rig {
             feed,
             terminal,
             sim,
+            sensor,
             simulated_time,
             start_unix_ns,
             neutral,
@@ -201,11 +248,28 @@ impl Rig {
         }))
     }
 
-    /// One tick, after the controllers' replies are in `record`: the attitude to the feed
-    /// (its time is the tick's deadline on the log's timeline), then every status that arrived
-    /// into `/terminal/link` and every malformed line as a warning. `link_bearing_rad` is the
+    /// One tick, after the controllers' replies are in `record`: the motion sensor's samples
+    /// ([`SensorLink::tick`]; its divergence is the run's fault), the attitude to the feed (its
+    /// time is the tick's deadline on the log's timeline), then every status that arrived into
+    /// `/terminal/link` and every malformed line as a warning. `link_bearing_rad` is the
     /// current profile's `mount.link_bearing_deg`, rad.
     pub fn tick(
+        &mut self,
+        deadline: Duration,
+        record: &TickRecord,
+        link_bearing_rad: f64,
+        log: &LogSender,
+    ) -> Result<(), SensorFault> {
+        let sensed = match &mut self.sensor {
+            Some(s) => s.tick(deadline, record, log),
+            None => Ok(()),
+        };
+        self.feed_and_listen(deadline, record, link_bearing_rad, log);
+        sensed
+    }
+
+    /// The feed and terminal part of [`Rig::tick`].
+    fn feed_and_listen(
         &mut self,
         deadline: Duration,
         record: &TickRecord,
@@ -289,7 +353,7 @@ impl Rig {
 
     /// Stops the threads; the summary's lines (feed, receiver, simulated terminal).
     pub fn stop(mut self) -> Vec<String> {
-        let mut lines = Vec::new();
+        let mut lines = self.sensor.take().map(SensorLink::stop).unwrap_or_default();
         if let Some((feed, ..)) = self.feed.take() {
             let s = feed.stop();
             lines.push(format!(
