@@ -21,6 +21,7 @@ use std::path::PathBuf;
 pub mod amplitude;
 pub mod availability;
 pub mod error;
+pub mod fidelity;
 pub mod figures;
 pub mod link_report;
 pub mod plot;
