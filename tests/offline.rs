@@ -386,6 +386,9 @@ fn report_of_a_simulated_run() {
     let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
     assert!(md.contains("log complete: yes"), "{md}");
     assert!(md.contains("0.47 %"));
+    // No motion sensor: the section says so and draws nothing.
+    assert!(md.contains("## Realised vs computed\n\nno motion sensor in this run"));
+    assert!(!out.join("fidelity.csv").exists());
     let bytes = std::fs::read(&log).expect("log");
     let run = offline::report::read_log(&bytes).expect("read");
     assert!(run.truncated.is_none());
@@ -435,4 +438,108 @@ fn report_of_a_truncated_log() {
     {
         assert_eq!(a, b);
     }
+}
+
+/// A backlash (dead band) of total width `b` on `x`: the output moves only when the input
+/// pushes it from one side of the gap.
+fn backlash(x: &[f64], b: f64) -> Vec<f64> {
+    let mut y = x.first().map_or(0.0, |v| v - b / 2.0);
+    x.iter()
+        .map(|&v| {
+            y = y.clamp(v - b / 2.0, v + b / 2.0);
+            y
+        })
+        .collect()
+}
+
+// A real simulated run's log with a motion sensor's samples added at the tick rate: swing is
+// the target through a backlash of 0.05 deg, rotary the target 40 ms late; level and lift are
+// not measured. The report's realised-vs-computed section finds the loop's width and the
+// amplitude error -b / 2A on swing, the lag on rotary, and draws its plots.
+#[test]
+fn report_with_a_motion_sensor() {
+    let path = simulated_log("offline_report_sensor");
+    let mut log = offline::report::read_log(&std::fs::read(&path).expect("log")).expect("read");
+    let start = log.start_ns();
+    let b = 0.05f64.to_radians();
+    let delay_s = 0.04;
+    let ticks: Vec<(f64, [f64; 4])> = log
+        .ticks
+        .iter()
+        .filter_map(|t| Some((t.log_ns.saturating_sub(start) as f64 * 1e-9, t.target?)))
+        .collect();
+    let swing = backlash(&ticks.iter().map(|t| t.1[2]).collect::<Vec<_>>(), b);
+    log.measured = ticks
+        .iter()
+        .zip(&swing)
+        .map(|((t, target), s)| format::MeasuredMsg {
+            arrival_unix_ns: start + ((t + delay_s) * 1e9) as u64,
+            arrival_t_s: t + delay_s,
+            observed_t_s: t + delay_s,
+            sensor_time_s: None,
+            format: format::SensorFormat::Tss1,
+            status: None,
+            quantities: format::SensorQuantities::default(),
+            axes: format::Axes(format::axes::PerAxis([
+                None,
+                None,
+                Some(*s),
+                Some(target[3]),
+            ])),
+        })
+        .collect();
+    let out = path.parent().expect("dir").join("report_sensor");
+    let md = offline::report::write_report(&log, &path, &out).expect("report");
+    assert!(md.contains("## Realised vs computed"), "{md}");
+    assert!(!md.contains("no motion sensor"), "{md}");
+    for f in [
+        "fidelity.csv",
+        "fidelity_1_swing.png",
+        "fidelity_1_rotary.png",
+        "fidelity_1_rotary.csv",
+        "hysteresis_1_swing.csv",
+    ] {
+        let len = std::fs::metadata(out.join(f)).map(|m| m.len()).unwrap_or(0);
+        assert!(len > 0, "{f} missing or empty");
+    }
+    let csv = std::fs::read_to_string(out.join("fidelity.csv")).expect("fidelity.csv");
+    let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+    let col = |row: &str, name: &str| -> f64 {
+        let i = header.iter().position(|h| *h == name).expect(name);
+        row.split(',')
+            .nth(i)
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(f64::NAN)
+    };
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    let (swing_row, rotary_row) = (rows[0], rows[1]);
+    assert!(
+        swing_row.contains(",swing,") && rotary_row.contains(",rotary,"),
+        "{csv}"
+    );
+    let width = col(swing_row, "loop_width");
+    assert!(
+        (width - b).abs() < 0.1 * b,
+        "swing loop width {width} vs {b}: {csv}"
+    );
+    assert!(swing_row.ends_with(",true"), "{csv}");
+    let lag = col(rotary_row, "lag_s");
+    assert!((lag - delay_s).abs() < 1e-3, "rotary lag {lag}: {csv}");
+    // The delay removed, rotary is the target to the interpolation's error.
+    let rotary_scale = ticks.iter().map(|t| t.1[3].abs()).fold(0.0, f64::max);
+    assert!(rotary_scale > 0.0);
+    assert!(
+        col(rotary_row, "rms_after_lag") < 1e-4 * rotary_scale,
+        "{csv}"
+    );
+    // A backlash on each wave takes b/2 off its half height: error -b / (2 A).
+    let expected_pct = -100.0 * b / (2.0 * col(swing_row, "computed_avg_amp"));
+    let error_pct = col(swing_row, "error_pct");
+    assert!(
+        (error_pct - expected_pct).abs() < 0.05 * expected_pct.abs(),
+        "{error_pct} vs {expected_pct}: {csv}"
+    );
+    // 40 s hold too few of rotary's long waves for an amplitude: the table says so.
+    assert!(md.contains("too short: complete waves"), "{md}");
 }

@@ -25,7 +25,7 @@
 //!   the band (a cutoff at 16 band edges still rounds it by a fifth of the backlash), so only
 //!   what stands under the noise is removed, and a noise-free series is not filtered at all.
 //! - *lag* of measured behind computed, by cross-correlation on the tick grid
-//!   ([`signal::lag_by_correlation`]: unbiased estimate, FFT, peak refined by a parabola through
+//!   ([`signal::lag_by_correlation`]: correlation coefficient over the overlap, FFT, peak refined by a parabola through
 //!   three lags: resolution a small fraction of a tick, [`LAG_RESOLUTION_TICKS`] stated), searched
 //!   within [`MAX_LAG_S`]; and the *RMS error after removing it*: measured read at t + lag
 //!   against computed at t, each about its mean.

@@ -147,10 +147,10 @@ pub fn band_edge_hz(x: &[f64], rate_hz: f64, fraction: f64) -> f64 {
 }
 
 /// Bins per block when the periodogram is averaged to find where it meets its noise floor.
-const NOISE_BLOCK_BINS: usize = 32;
+pub const NOISE_BLOCK_BINS: usize = 32;
 
 /// How far above the noise floor a block's mean power must stand to count as motion.
-const NOISE_MARGIN: f64 = 10.0;
+pub const NOISE_MARGIN: f64 = 10.0;
 
 /// Where the motion in `y` (sampled at `rate_hz`, carrying information up to `top_hz`: the
 /// sensor's own Nyquist frequency) sinks into its noise, Hz. The noise floor is the median of
@@ -210,11 +210,15 @@ pub fn low_pass(x: &[f64], rate_hz: f64, cutoff_hz: f64) -> Vec<f64> {
 }
 
 /// The lag of `y` behind `x` (both on one grid of `rate_hz`, equal length), s, by
-/// cross-correlation: the unbiased estimate r[k] = sum x[i] y[i + k] / (n - |k|) of the two
-/// mean-removed series for every |k| <= `max_lag`, computed by FFT (zero-padded, so O(n log n)),
-/// its peak refined by the parabola through the peak and its two neighbours. The unbiased
-/// normalisation keeps the triangular window of the biased estimate from pulling the peak
-/// towards zero. Returns (lag s, the correlation coefficient at the peak sample).
+/// cross-correlation: for every |k| <= `max_lag` the correlation coefficient over the overlap,
+/// `r[k] = sum x[i] y[i + k] / sqrt(sum x[i]^2 sum y[i + k]^2)` (sums over the i where both
+/// exist, the two series' means removed), the products by FFT (zero-padded, so O(n log n)) and
+/// the overlap's sums of squares by prefix sums; its peak refined by the parabola through the
+/// peak and its two neighbours. Normalising over the overlap keeps both the biased estimate's
+/// triangular window (which pulls the peak towards zero) and the unbiased one's division by
+/// n - |k| (which lets a lag whose overlap happens to hold larger motion win: a 40 s run of a
+/// 10 s sea put its peak at 0.34 s for a 40 ms delay) out of the peak. Returns (lag s, the
+/// coefficient at the peak sample, at most 1).
 pub fn lag_by_correlation(x: &[f64], y: &[f64], rate_hz: f64, max_lag: usize) -> (f64, f64) {
     let n = x.len().min(y.len());
     let (mx, my) = (mean(&x[..n]), mean(&y[..n]));
@@ -232,14 +236,29 @@ pub fn lag_by_correlation(x: &[f64], y: &[f64], rate_hz: f64, max_lag: usize) ->
     let mut r: Vec<Complex64> = fx.iter().zip(&fy).map(|(a, b)| a.conj() * b).collect();
     planner.plan_fft_inverse(l).process(&mut r);
     let max_lag = max_lag.min(n.saturating_sub(2));
-    // r at signed lag k, unbiased.
+    let prefix = |v: &[f64], m: f64| -> Vec<f64> {
+        let mut p = Vec::with_capacity(n + 1);
+        p.push(0.0);
+        for a in &v[..n] {
+            p.push(p[p.len() - 1] + (a - m) * (a - m));
+        }
+        p
+    };
+    let (px, py) = (prefix(x, mx), prefix(y, my));
+    // The correlation coefficient over the overlap at signed lag k.
     let at = |k: i64| -> f64 {
-        let idx = if k >= 0 {
-            k as usize
+        let a = k.unsigned_abs() as usize;
+        let (idx, sxx, syy) = if k >= 0 {
+            (a, px[n - a], py[n] - py[a])
         } else {
-            l - (-k) as usize
+            (l - a, px[n] - px[a], py[n - a])
         };
-        r[idx].re / l as f64 / (n as f64 - k.unsigned_abs() as f64)
+        let norm = (sxx * syy).sqrt();
+        if norm > 0.0 {
+            r[idx].re / l as f64 / norm
+        } else {
+            0.0
+        }
     };
     let m = max_lag as i64;
     let peak = (-m..=m)
@@ -253,14 +272,7 @@ pub fn lag_by_correlation(x: &[f64], y: &[f64], rate_hz: f64, max_lag: usize) ->
             k += (0.5 * (r0 - r2) / curvature).clamp(-0.5, 0.5);
         }
     }
-    let sx: f64 = x[..n].iter().map(|v| (v - mx).powi(2)).sum::<f64>() / n as f64;
-    let sy: f64 = y[..n].iter().map(|v| (v - my).powi(2)).sum::<f64>() / n as f64;
-    let coefficient = if sx > 0.0 && sy > 0.0 {
-        at(peak) / (sx * sy).sqrt()
-    } else {
-        0.0
-    };
-    (k / rate_hz, coefficient)
+    (k / rate_hz, at(peak).min(1.0))
 }
 
 /// One frequency of the cross-spectrum of the measured `y` against the computed `x`.

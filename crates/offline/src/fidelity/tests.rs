@@ -244,3 +244,20 @@ fn welch_segments_are_enough_for_coherence() {
         assert!(2 * n / l > MIN_WELCH_SEGMENTS, "{n}: {l}");
     }
 }
+
+// A short run of a broadband sea (40 s of waves about 10 s long) delayed by two ticks: the
+// correlation over each lag's overlap puts the peak at the delay, where dividing by n - |k|
+// let a longer lag win.
+#[test]
+fn lag_of_a_short_broadband_run() {
+    let mut rng = Normal(7);
+    let t = grid(2000);
+    let x = broadband(&t, 0.01, 0.4, 0.9, 30, &mut rng);
+    let y: Vec<f64> = (0..x.len()).map(|i| x[i.saturating_sub(2)]).collect();
+    let (lag_s, r) = signal::lag_by_correlation(&x, &y, RATE, 100);
+    assert!(
+        (lag_s - 2.0 / RATE).abs() < LAG_RESOLUTION_TICKS / RATE,
+        "{lag_s}"
+    );
+    assert!(r <= 1.0 && r > 0.99, "{r}");
+}

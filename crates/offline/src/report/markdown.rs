@@ -293,6 +293,10 @@ pub(super) fn files(ctx: &Report<'_>, segment: usize, md: &mut String) {
             "controller_{a,b}.csv",
             "each status report of a polled (GRBL) controller, where there are any",
         ),
+        (
+            "fidelity.csv, fidelity_N_AXIS.png/.csv, hysteresis_N_AXIS.csv",
+            "realised vs computed per segment N and measured DOF, with a motion sensor",
+        ),
     ] {
         let _ = writeln!(md, "- `{f}`: {what}");
     }

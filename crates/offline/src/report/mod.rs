@@ -16,10 +16,14 @@
 //! - `jitter.png/.csv`: histogram of the tick's wake-up jitter;
 //! - `controller_{a,b}.csv` (only for a controller whose driver polls its status, GRBL): every
 //!   logged status report (`/controller/X/status`): state, lag, following error per axis;
+//! - `fidelity.csv`, `fidelity_{N}_{axis}.png/.csv`, `hysteresis_{N}_{axis}.csv` (only for a run
+//!   with a motion sensor, `/platform/measured`): realised vs computed per segment and measured
+//!   DOF ([`crate::fidelity::section`]);
 //! - `report.md`: the summary table (average amplitude of the computed and realised motion per
 //!   axis and their error, RMS tracking errors, limiting), for a polled controller its following
-//!   error per axis (RMS, p99, max of |error|, mm or deg) and lag (median, max), timing, events,
-//!   and whether the log is complete.
+//!   error per axis (RMS, p99, max of |error|, mm or deg) and lag (median, max), realised vs
+//!   computed from the motion sensor (or "no motion sensor in this run"), timing, events, and
+//!   whether the log is complete.
 //!
 //! Average amplitudes are those of [`super::amplitude`], on each axis position minus the mean
 //! of its target over the `run` phase; their spread comes from contiguous stretches of the run.
@@ -490,6 +494,7 @@ pub fn write_report(log: &RunLog, source: &Path, out: &Path) -> Result<String> {
     let mut md = String::new();
     markdown::header(&ctx, source, &mut md);
     markdown::summary_per_axis(&results, &mut md);
+    md.push_str(&crate::fidelity::section::write(log, rate, out)?);
     markdown::controllers(&ctx, &mut md)?;
     markdown::timing(&ctx, &jitter, &compute, &mut md);
     markdown::events(&ctx, &mut md);
