@@ -261,3 +261,43 @@ fn lag_of_a_short_broadband_run() {
     );
     assert!(r <= 1.0 && r > 0.99, "{r}");
 }
+
+// The acceptance case off line: a broadband swing (average amplitude some 2.3 deg,
+// waves of 5-16 s) seen by a 25 Hz sensor with 0.01 deg of white noise. Without backlash the
+// amplitude error is under 0.05 % (unfiltered, the noise on the crests reads +0.44 %). With a
+// 0.1 deg backlash the loop's width is b, and the error is the analytic -b / (2 A) (-2.16 %)
+// within 15 %: the noise-floor low-pass (2.3 Hz here) rounds the backlash's corners, and riding
+// waves shorter than the gap lose less than b/2 (noise-free and unfiltered it reads -2.13 %).
+#[test]
+fn broadband_swing_with_noise_and_backlash() {
+    let mut rng = Normal(23);
+    let t = grid(30_000);
+    let x = broadband(&t, 0.35f64.to_radians(), 0.4, 1.2, 60, &mut rng);
+    let noise = 0.01f64.to_radians();
+    for b in [0.0, 0.1f64.to_radians()] {
+        let y = backlash(&x, b);
+        // The sensor samples every second tick (25 Hz), with noise.
+        let samples: Vec<(f64, f64)> = t
+            .iter()
+            .zip(&y)
+            .step_by(2)
+            .map(|(t, v)| (*t, v + noise * rng.next()))
+            .collect();
+        let m = Interpolant::new(samples, 1.0).expect("samples");
+        let f = compare(AxisId::Swing, series(&t, &x, &x), &m);
+        let amp = f.amplitudes.expect("amplitudes");
+        let e = amp.error_pct();
+        let h = f.hysteresis.expect("loop");
+        if b == 0.0 {
+            assert!(e.abs() < 0.05, "{amp:?}");
+            assert!(!h.shows(), "{h:?}");
+        } else {
+            let expected = -100.0 * b / (2.0 * amp.computed);
+            assert!(
+                (e - expected).abs() < 0.15 * expected.abs(),
+                "{e} vs {expected}"
+            );
+            assert!(h.shows() && (h.width - b).abs() < 0.02 * b, "{h:?}");
+        }
+    }
+}
