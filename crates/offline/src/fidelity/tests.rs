@@ -301,3 +301,83 @@ fn broadband_swing_with_noise_and_backlash() {
         }
     }
 }
+
+// A campaign's two segments, read from a log: each is compared on its own ticks (the first's
+// measured motion scaled by 0.99, the second's by 1.02), the unmeasured axes are left out, and
+// a log without a sensor sample gives nothing.
+#[test]
+fn campaign_segments_from_a_log() {
+    use crate::run_log::{RunLog, TickRow};
+    use format::{CampaignSegmentMsg, SEGMENT_END, SEGMENT_START};
+    let t0_ns = 1_000_000_000u64;
+    let n = 20_000usize;
+    let swing = |t: f64| 0.1 * (0.8 * t).sin();
+    let mut log = RunLog {
+        ticks: (0..n)
+            .map(|i| {
+                let t = i as f64 / RATE;
+                TickRow {
+                    log_ns: t0_ns + (i as u64) * 20_000_000,
+                    phase: Some(Phase::Run),
+                    target: Some([0.0, 0.0, swing(t), 0.0]),
+                    command: Some([0.0, 0.0, swing(t), 0.0]),
+                    ..TickRow::default()
+                }
+            })
+            .collect(),
+        ..RunLog::default()
+    };
+    assert!(fidelity(&log, RATE).is_empty());
+    let seg = |label: &str, event: &str, t_s: f64| {
+        let m = CampaignSegmentMsg {
+            campaign: "c".into(),
+            number: 1,
+            label: label.into(),
+            event: event.into(),
+            sea_t_s: t_s,
+            duration_s: 200.0,
+            profile: "p".into(),
+        };
+        (t0_ns + (t_s * 1e9) as u64, m)
+    };
+    log.segments = vec![
+        seg("calm", SEGMENT_START, 0.0),
+        seg("calm", SEGMENT_END, 200.0),
+        seg("storm", SEGMENT_START, 200.0),
+        seg("storm", SEGMENT_END, 400.0),
+    ];
+    log.measured = (0..n)
+        .map(|i| {
+            let t = i as f64 / RATE;
+            let g = if t < 200.0 { 0.99 } else { 1.02 };
+            format::MeasuredMsg {
+                arrival_unix_ns: t0_ns + (i as u64) * 20_000_000,
+                arrival_t_s: t,
+                observed_t_s: t,
+                sensor_time_s: None,
+                format: format::SensorFormat::Tss1,
+                status: None,
+                quantities: format::SensorQuantities::default(),
+                axes: format::Axes(format::axes::PerAxis([
+                    None,
+                    None,
+                    Some(g * swing(t)),
+                    None,
+                ])),
+            }
+        })
+        .collect();
+    let f = fidelity(&log, RATE);
+    assert_eq!(f.len(), 2);
+    for (s, (label, g)) in f.iter().zip([("calm", 0.99), ("storm", 1.02)]) {
+        assert_eq!(s.span.label, label);
+        assert_eq!(s.dofs.len(), 1);
+        assert_eq!(s.dofs[0].axis, AxisId::Swing);
+        let e = s.dofs[0]
+            .amplitudes
+            .as_ref()
+            .expect("amplitudes")
+            .error_pct();
+        assert!((e - 100.0 * (g - 1.0)).abs() < 0.01, "{label}: {e}");
+    }
+}
