@@ -203,6 +203,9 @@ pub fn compare(axis: AxisId, series: Series<'_>, measured: &Interpolant) -> DofF
     }
     let rate = series.rate_hz;
     let segment = welch_segment(n);
+    // A still series has no lag and no spectrum (only rounding left after its mean).
+    let moving = !still(x) && !still(&y);
+    let still_series = || too_short("series that move (one is still)", 0, 1);
     DofFidelity {
         axis,
         ticks: n,
@@ -212,11 +215,24 @@ pub fn compare(axis: AxisId, series: Series<'_>, measured: &Interpolant) -> DofF
             rate,
             (0.5 / measured.median_spacing_s()).min(rate / 2.0),
         ),
-        lag: Ok(lag(x, &y, t, rate, measured)),
-        transfer: Ok(signal::cross_spectrum(x, &y, rate, segment)),
+        lag: if moving {
+            Ok(lag(x, &y, t, rate, measured))
+        } else {
+            Err(still_series())
+        },
+        transfer: if moving {
+            Ok(signal::cross_spectrum(x, &y, rate, segment))
+        } else {
+            Err(still_series())
+        },
         hysteresis: hysteresis::hysteresis(u, &y, rate)
             .ok_or_else(|| too_short("reversals of the command", 0, 1)),
     }
+}
+
+/// Whether `v` never moves (every value equal).
+fn still(v: &[f64]) -> bool {
+    v.windows(2).all(|w| w[0] == w[1])
 }
 
 /// The Welch segment for `n` ticks: the longest power of two that gives at least

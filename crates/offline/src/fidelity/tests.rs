@@ -218,6 +218,13 @@ fn short_series_are_too_short() {
     let still = vec![0.0; 200];
     let f = compare(AxisId::Lift, series(&t, &x, &still), &m);
     assert!(f.hysteresis.is_err());
+    // A still measured DOF has no lag (not the edge of the search window) and no spectrum.
+    let m = Interpolant::new(t.iter().map(|t| (*t, 0.3)).collect(), 1.0).expect("samples");
+    let f = compare(AxisId::Lift, series(&t, &x, &x), &m);
+    assert!(
+        f.lag.is_err() && f.amplitudes.is_err() && f.transfer.is_err(),
+        "{f:?}"
+    );
 }
 
 // A sensor silence longer than the bridged gap leaves the longest covered stretch.
