@@ -21,6 +21,7 @@ mod realtime;
 mod rig;
 mod safety;
 mod sensor;
+mod sensor_run;
 mod stepper_loopback;
 mod synth;
 mod terminal;

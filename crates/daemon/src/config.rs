@@ -37,7 +37,7 @@ struct RawConfig {
     live: Option<crate::live::config::LiveSection>,
     status_interval_s: Option<Spanned<f64>>,
     plant: Option<crate::sim::plant_config::PlantSection>,
-    sensor: Option<crate::rig_link::sensor::SensorTable>,
+    sensor: Option<rig::sensor::SensorTable>,
 }
 
 /// The validated platform config.
@@ -63,10 +63,8 @@ pub struct Config {
     pub queue_ticks: usize,
     /// Real-time settings of the tick thread (`[realtime]`; all off by default).
     pub realtime: crate::realtime::config::RealtimeConfig,
-    /// The ship-sensor feed to the terminal (`[feed]`; None: no table).
-    pub feed: Option<rig::feed::FeedConfig>,
-    /// The terminal's status input (`[terminal]`; None: no table).
-    pub terminal: Option<rig::terminal::TerminalConfig>,
+    /// The terminal test rig: `[feed]`, `[terminal]` and `[sensor]`.
+    pub rig: RigTables,
     /// Homing per axis (`[axes.NAME] home`, `home_speed_*`) and `[homing] timeout_s`.
     pub homing: plan::platform::HomingConfig,
     /// The live view (`[live]`; off by default).
@@ -75,8 +73,17 @@ pub struct Config {
     pub status_interval_s: f64,
     /// The virtual plant behind each axis under `--simulate` (`[plant.NAME]`; ideal by default).
     pub plant: format::axes::PerAxis<stepper::virtual_controller::PlantParams>,
-    /// The motion sensor on the plate and its divergence bounds (`[sensor]`; None: no table).
-    pub sensor: Option<crate::rig_link::sensor::SensorSetup>,
+}
+
+/// The terminal test rig's tables, validated (each None: no table).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RigTables {
+    /// The ship-sensor feed to the terminal (`[feed]`).
+    pub feed: Option<rig::feed::FeedConfig>,
+    /// The terminal's status input (`[terminal]`).
+    pub terminal: Option<rig::terminal::TerminalConfig>,
+    /// The motion sensor on the plate and its divergence bounds (`[sensor]`).
+    pub sensor: Option<rig::sensor::SensorSetup>,
 }
 
 impl Config {
@@ -97,15 +104,13 @@ impl Config {
             log_dir: None,
             queue_ticks: 4096,
             realtime: crate::realtime::config::RealtimeConfig::default(),
-            feed: None,
-            terminal: None,
+            rig: RigTables::default(),
             homing: plan::platform::HomingConfig::builtin(
                 Platform::builtin().axes.map(|a| a.continuous),
             ),
             live: crate::live::config::LiveConfig::default(),
             status_interval_s: DEFAULT_STATUS_INTERVAL_S,
             plant: format::axes::PerAxis::default(),
-            sensor: None,
         }
     }
 
@@ -158,10 +163,10 @@ impl Config {
             (c.log_dir, c.queue_ticks) = l.resolve(path, text, c.queue_ticks)?;
         }
         c.realtime = crate::realtime::config::parse(raw.realtime.as_ref(), path, text)?;
-        c.feed = (raw.feed.as_ref())
+        c.rig.feed = (raw.feed.as_ref())
             .map(|s| rig::feed::FeedConfig::from_section(s, path, text))
             .transpose()?;
-        c.terminal = (raw.terminal.as_ref())
+        c.rig.terminal = (raw.terminal.as_ref())
             .map(|s| rig::terminal::TerminalConfig::from_section(s, path, text))
             .transpose()?;
         c.live = crate::live::config::parse(raw.live.as_ref(), path, text)?;
@@ -177,7 +182,7 @@ impl Config {
             let neutral = format::axes::PerAxis::from_fn(|a: format::axes::AxisId| {
                 c.platform.axes[a.index()].neutral_m_or_rad
             });
-            c.sensor = Some(crate::rig_link::sensor::SensorSetup::from_section(
+            c.rig.sensor = Some(rig::sensor::SensorSetup::from_section(
                 t, path, text, neutral,
             )?);
         }
@@ -281,14 +286,14 @@ mod tests {
     #[test]
     fn feed_and_terminal_tables() {
         let c = parse("").expect("ok");
-        assert!(c.feed.is_none() && c.terminal.is_none());
+        assert!(c.rig.feed.is_none() && c.rig.terminal.is_none());
         let c = parse(
             "tick_hz = 50\n[feed]\nudp = \"127.0.0.1:10110\"\nlatency_s = 0.05\n[terminal]\nudp = \"127.0.0.1:10111\"\nsilence_s = 0.5\n",
         )
         .expect("ok");
-        let f = c.feed.expect("feed");
+        let f = c.rig.feed.expect("feed");
         assert_eq!(f.latency_s, 0.05);
-        assert_eq!(c.terminal.expect("terminal").silence_s, 0.5);
+        assert_eq!(c.rig.terminal.expect("terminal").silence_s, 0.5);
         let e = parse("[feed]\nudp = \"127.0.0.1:1\"\nrate_hz = 500\n").expect_err("rate");
         assert_eq!(
             (e.key.as_deref(), e.line_col.map(|l| l.0)),
@@ -355,7 +360,7 @@ mod tests {
             (e.key.as_deref(), e.line_col),
             (Some("plant.lift.deadband_mm"), Some((3, 15)))
         );
-        assert!(e.message.contains("0 ..= 10 mm"), "{e}");
+        assert!(e.message.contains("0 to 10 mm"), "{e}");
     }
 
     #[test]

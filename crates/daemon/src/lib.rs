@@ -10,8 +10,7 @@
 //! [`motion`] turns the model into microstep moves, [`telemetry`] keeps the tick's record and the
 //! summary. The [`log`] writer thread writes the MCAP log (its vocabulary is `format`'s) and
 //! feeds the [`console`] and the [`live`] view; [`rig_link`] wires the terminal rig (`rig`) to
-//! the tick; [`divergence`] watches the motion sensor's samples against the controllers'
-//! counters; [`sim`] starts the virtual controllers of `--simulate`; [`realtime`] and [`notify`]
+//! the tick (the motion sensor too, watched by `rig`'s divergence monitor); [`sim`] starts the virtual controllers of `--simulate`; [`realtime`] and [`notify`]
 //! talk to the scheduler and systemd; [`bench_tick`] and [`grbl_setup`] are the two
 //! subcommands that need a run's parts.
 //!
@@ -23,7 +22,6 @@ pub mod bench_tick;
 pub mod config;
 pub mod console;
 pub mod controllers;
-pub mod divergence;
 pub mod grbl_setup;
 pub mod homing;
 pub mod lifecycle;

@@ -21,17 +21,18 @@
 pub mod sensor;
 
 use crate::log::LogSender;
-use sensor::{SensorFault, SensorLink, SensorSetup};
 use format::axes::AxisId;
 use format::{Level, LinkState, TickRecord};
 use rig::feed::{
     Feed, FeedConfig, FeedOutput, FeedSource, HeadingFrame, Pacing, PlatformPose,
     attitude_from_platform, attitude_from_ship,
 };
+use rig::sensor::SensorSetup;
 use rig::terminal::sim::{SimProgress, SimStats, SimTerminalConfig};
 use rig::terminal::{
     Terminal, TerminalConfig, TerminalEvent, TerminalInput, TerminalStats, TimeBase,
 };
+use sensor::{SensorFault, SensorLink};
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -314,12 +314,12 @@ fn start_rig(
 ) -> anyhow::Result<Option<Rig>> {
     let neutral = |a: AxisId| setup.axes[a].config().neutral_m_or_rad;
     let rig_opts = crate::rig_link::RigOptions {
-        feed: config.feed.clone(),
-        terminal: config.terminal.clone(),
+        feed: config.rig.feed.clone(),
+        terminal: config.rig.terminal.clone(),
         sim_terminal: opts
             .sim_terminal
             .then(rig::terminal::sim::SimTerminalConfig::default),
-        sensor: config.sensor.clone(),
+        sensor: config.rig.sensor.clone(),
         plate: sim.map(Simulation::plate_fn),
         period: setup.period,
         continuous: PerAxis::from_fn(|a: AxisId| setup.axes[a].is_continuous()),

@@ -148,7 +148,7 @@ fn ranged(
     let range = if open_lo {
         format!("{lo} < {key} <= {hi}")
     } else {
-        format!("{lo} ..= {hi}")
+        format!("{lo} to {hi}")
     };
     let unit = if unit.is_empty() {
         String::new()
@@ -280,7 +280,7 @@ mod tests {
             (e.key.as_deref(), e.line_col),
             (Some("plant.swing.backlash_deg"), Some((2, 16)))
         );
-        assert!(e.message.contains("0 ..= 10 deg"), "{e}");
+        assert!(e.message.contains("0 to 10 deg"), "{e}");
         let e = parse("[plant.lift]\nnatural_hz = 500\n").expect_err("too stiff");
         assert_eq!(e.key.as_deref(), Some("plant.lift.natural_hz"), "{e}");
         assert!(e.message.contains("<= 200 Hz"), "{e}");

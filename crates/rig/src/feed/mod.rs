@@ -678,7 +678,7 @@ mod tests {
         let e = cfg("[feed]\nudp = \"127.0.0.1:1\"\nbaud = 9600\n").expect_err("baud");
         assert_eq!(e.key.as_deref(), Some("feed.baud"));
         let e = cfg("[feed]\nlatency_s = -1\n").expect_err("latency");
-        assert!(e.message.contains("0 ..= 10"), "{e}");
+        assert!(e.message.contains("0 to 10"), "{e}");
         let e = cfg("[feed.noise]\nroll_deg = 12\n").expect_err("noise");
         assert_eq!(e.key.as_deref(), Some("feed.noise.roll_deg"));
         let e = cfg("[feed]\nrate = 5\n").expect_err("unknown key");

@@ -24,8 +24,10 @@ use format::{SensorFormat, SensorQuantities};
 use std::fmt;
 
 pub mod config;
+pub mod divergence;
 pub mod input;
 pub mod mount;
+mod setup;
 pub mod stream;
 pub mod tss1;
 pub mod virtual_sensor;
@@ -34,6 +36,7 @@ pub mod witmotion;
 pub use config::{SensorConfig, SensorEndpoint, SensorSection, SensorSim};
 pub use input::{SensorError, SensorEvent, SensorInput, SensorStats};
 pub use mount::{AxisMount, HeadingUnwrap, Mapper, Mount, Quantity};
+pub use setup::{DivergenceSection, SensorSetup, SensorTable};
 pub use stream::{Decoded, StreamDecoder};
 pub use virtual_sensor::{PlateFn, PtyEndpoint, VirtualSensor, VirtualSensorStats, wait_caught_up};
 

@@ -1,4 +1,5 @@
-//! The divergence monitor: what the motion sensor measured against what the controllers count.
+//! The divergence monitor: what the motion sensor measured against what the controllers count
+//! (the daemon feeds it every tick and every sample, `docs/sensor.md`).
 //!
 //! An open-loop stepper that stalls, loses steps or jams keeps counting as if it moved; the
 //! motion sensor on the plate does not. Each measured sample (at its observation time, the
