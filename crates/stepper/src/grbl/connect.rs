@@ -6,7 +6,7 @@ use std::time::Duration;
 use super::reader::Event;
 use super::{
     ExpectedSetting, GrblAxis, GrblDriver, GrblSettings, GrblState, GrblStatus, GrblUnits,
-    SOFT_RESET, STATUS_QUERY, codes, expected_settings, grbl_axes,
+    SOFT_RESET, STATUS_QUERY, codes, expected_settings, grbl_axes, settings,
 };
 use crate::axis::Axis;
 use crate::driver::DriverError;
@@ -21,6 +21,11 @@ pub(super) struct Linked {
     /// Each axis's rate limit, microsteps/s: a report that moved an axis much faster was
     /// garbled on the line ([`GrblDriver::implausible_jump`]).
     pub(super) max_rate_usteps_per_s: [f64; 2],
+    /// Each axis's neutral, GRBL units (mm or deg): the `G92` of a connect without homing.
+    pub(super) neutral_units: [f64; 2],
+    /// Where each axis stands after GRBL's `$H`, GRBL units: its lower switch plus the pull-off
+    /// (`None`: no travel ends, never homed by GRBL).
+    pub(super) homed_units: [Option<f64>; 2],
 }
 
 /// How long a status query outside the stream (connect, `query`) waits before it asks again, s.
@@ -170,6 +175,10 @@ impl<T: Transport> GrblDriver<T> {
         self.stream.counter.clear();
         let st = self.query_state()?;
         if st == GrblState::Alarm {
+            if self.config.homing.is_some() {
+                // GRBL's own homing clears its alarm lock: `$H` follows in the homing phase.
+                return Ok(());
+            }
             if !self.config.allow_unlock {
                 return Err(DriverError::Refused(format!(
                     "GRBL is in its alarm lock after a reset ({}); home it or allow `$X` \
@@ -202,6 +211,21 @@ impl<T: Transport> GrblDriver<T> {
         Ok(self.reports.state_seen.unwrap_or(GrblState::Idle))
     }
 
+    /// `G92 X.. Y..`: the present position declared as `at` (GRBL units) on the two axes, with
+    /// the decimals that resolve one step.
+    pub(super) fn g92_line(&self, link: &Linked, at: [f64; 2]) -> String {
+        let mut g92 = String::from("G92");
+        for i in 0..2 {
+            g92.push_str(&format!(
+                " {}{:.*}",
+                link.letters[i].letter(),
+                link.units[i].decimals,
+                at[i]
+            ));
+        }
+        g92
+    }
+
     pub(super) fn link_for(
         &self,
         axes: [&Axis; 2],
@@ -225,6 +249,10 @@ impl<T: Transport> GrblDriver<T> {
                 units,
                 min_speed_usteps_per_s: 0.01 * max_rate,
                 max_rate_usteps_per_s: axes.map(|a| f64::from(a.max_rate_usteps_per_s())),
+                neutral_units: [0, 1].map(|i| units[i].to_units(axes[i].neutral_usteps() as f64)),
+                homed_units: [0, 1].map(|i| {
+                    settings::homed_position_usteps(axes[i]).map(|u| units[i].to_units(u as f64))
+                }),
             },
             expected,
         ))

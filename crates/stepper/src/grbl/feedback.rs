@@ -313,6 +313,11 @@ impl<T: Transport> GrblDriver<T> {
         if st.state == GrblState::Home {
             flags |= AxisStatus::HOMING;
         }
+        if self.homing.is_some() {
+            // `$H` runs: GRBL reports nothing, and the alarm lock it clears is no stop.
+            flags = (flags | AxisStatus::ENABLED | AxisStatus::MOVING | AxisStatus::HOMING)
+                & !AxisStatus::ESTOP;
+        }
         let to_i32 = |v: f64| {
             let r = v.round();
             if r >= f64::from(i32::MAX) {
@@ -325,7 +330,13 @@ impl<T: Transport> GrblDriver<T> {
         };
         Feedback {
             positions_usteps: st.position_usteps.map(to_i32),
-            status: [AxisStatus(flags); 2],
+            status: [0, 1].map(|i| {
+                AxisStatus(if self.homed[i] {
+                    flags | AxisStatus::HOMED
+                } else {
+                    flags
+                })
+            }),
         }
     }
 }

@@ -66,6 +66,7 @@ pub mod codes;
 mod connect;
 mod counters;
 mod feedback;
+mod homing;
 mod jog;
 mod lag;
 mod reader;
@@ -80,9 +81,9 @@ use std::time::Duration;
 pub use counters::GrblCounters;
 pub use feedback::GrblStatus;
 pub use settings::{
-    ExpectedSetting, GrblAxis, GrblSettings, GrblUnits, SettingMismatch, SettingsError,
-    SettingsOptions, compare_settings, expected_settings, grbl_axes, parse_setting_line,
-    parse_settings,
+    ExpectedSetting, GrblAxis, GrblHoming, GrblSettings, GrblUnits, SettingMismatch, SettingsError,
+    SettingsOptions, compare_settings, expected_settings, grbl_axes, homed_position_usteps,
+    parse_setting_line, parse_settings,
 };
 pub use status::{BufferState, GrblState, StatusParseError, StatusReport, parse_status};
 pub use stream::{
@@ -93,10 +94,11 @@ pub use stream::{
 use crate::axis::Axis;
 use crate::clock::SharedClock;
 use crate::driver::{ControllerReport, Driver, DriverError, DriverKind, DriverStats, TickReply};
-use crate::protocol::{AxisMove, Feedback};
+use crate::protocol::{AxisMove, AxisSlot, Feedback};
 use crate::transport::Transport;
 use connect::Linked;
 use feedback::Reports;
+use homing::HomingCycle;
 use jog::JogStream;
 use lag::LagControl;
 use reader::{Event, Reader};
@@ -179,8 +181,12 @@ pub struct GrblConfig {
     /// Expect GRBL's soft limits on (`$20=1`, `$22=1`; only with homed axes). Default false.
     pub soft_limits: bool,
     /// At connect, declare the present position neutral with `G92` (`home = "none"`: the
-    /// operator set the axes at neutral). Default true.
+    /// operator set the axes at neutral). Default true; not done where GRBL homes (`homing`),
+    /// whose `$H` is followed by the `G92` of the homed position instead.
     pub declare_neutral: bool,
+    /// GRBL's own homing cycle (`home = "grbl"`): `$22`-`$27` expected at connect, the alarm
+    /// lock after a reset left for `$H` to clear, and [`Driver::home`] runs `$H`. Default none.
+    pub homing: Option<GrblHoming>,
     /// Bytes allowed awaiting `ok` (character counting), at most 127 (default 127).
     pub rx_limit_bytes: usize,
     /// Proportional gain of the lag controller: feed correction per second of lag error
@@ -224,6 +230,7 @@ impl Default for GrblConfig {
             allow_unlock: false,
             soft_limits: false,
             declare_neutral: true,
+            homing: None,
             rx_limit_bytes: 127,
             lag_gain_per_s: 0.8,
             lag_integral_gain_per_s2: 0.16,
@@ -339,6 +346,7 @@ impl GrblConfig {
     pub fn settings_options(&self) -> SettingsOptions {
         SettingsOptions {
             soft_limits: self.soft_limits,
+            homing: self.homing,
         }
     }
 }
@@ -363,6 +371,10 @@ pub struct GrblDriver<T: Transport> {
     fault: Option<String>,
     /// The latest report for the log, until taken.
     report: Option<ControllerReport>,
+    /// GRBL's `$H` under way.
+    homing: Option<HomingCycle>,
+    /// The slots GRBL homed since the last reset (their feedback says `HOMED`).
+    homed: [bool; 2],
 }
 
 impl<T: Transport> std::fmt::Debug for GrblDriver<T> {
@@ -396,6 +408,8 @@ impl<T: Transport> GrblDriver<T> {
             counters: GrblCounters::default(),
             fault: None,
             report: None,
+            homing: None,
+            homed: [false; 2],
         }
     }
 
@@ -503,18 +517,12 @@ impl<T: Transport> Driver for GrblDriver<T> {
                 fix.join("\n")
             )));
         }
-        if self.config.declare_neutral {
-            let mut g92 = String::from("G92");
-            for i in 0..2 {
-                let u = &link.units[i];
-                let neutral = u.to_units(axes[i].neutral_usteps() as f64);
-                g92.push_str(&format!(
-                    " {}{:.*}",
-                    link.letters[i].letter(),
-                    u.decimals,
-                    neutral
-                ));
-            }
+        self.homing = None;
+        self.homed = [false; 2];
+        // Where GRBL homes, its position means nothing until `$H` (and in its alarm lock GRBL
+        // refuses G-code): the G92 follows the homing cycle.
+        if self.config.declare_neutral && self.config.homing.is_none() {
+            let g92 = self.g92_line(&link, link.neutral_units);
             self.command(&g92, None)?;
         }
         self.linked = Some(link);
@@ -528,6 +536,11 @@ impl<T: Transport> Driver for GrblDriver<T> {
         if self.linked.is_none() {
             return Err(DriverError::Refused(
                 "GRBL: send_tick before connect".into(),
+            ));
+        }
+        if self.homing.is_some() {
+            return Err(DriverError::Refused(
+                "GRBL: send_tick while its homing cycle runs".into(),
             ));
         }
         let now = self.now_s();
@@ -580,11 +593,27 @@ impl<T: Transport> Driver for GrblDriver<T> {
 
     fn query(&mut self) -> Result<Feedback, DriverError> {
         self.sticky()?;
+        if self.homing.is_some() {
+            // GRBL answers no `?` inside its homing cycle: the cycle's own answer is awaited.
+            return self.poll_homing().map_err(|e| self.fail(e));
+        }
         self.query_status().map_err(|e| self.fail(e))?;
         Ok(self.feedback())
     }
 
+    fn home(&mut self, slot: AxisSlot, rate_usteps_per_s: u32) -> Result<(), DriverError> {
+        // The seek rate is GRBL's `$25`, written by grbl-setup from the same homing speed.
+        let _ = rate_usteps_per_s;
+        self.sticky()?;
+        self.start_homing(slot).map_err(|e| self.fail(e))
+    }
+
     fn stop(&mut self) -> Result<(), DriverError> {
+        if self.homing.is_some() {
+            // Inside `$H` GRBL ignores a feed hold; only a reset stops its cycle ("Only system
+            // reset works", motion_control.c), leaving it in ALARM:6 until the next `$H`.
+            return self.estop();
+        }
         // Already at rest with nothing in flight (a parked run): a feed hold would only put an
         // idle GRBL into Hold, from which `$SLP` is refused.
         if self.stream.counter.lines() == 0
@@ -646,6 +675,8 @@ impl<T: Transport> Driver for GrblDriver<T> {
     }
 
     fn estop(&mut self) -> Result<(), DriverError> {
+        self.homing = None;
+        self.homed = [false; 2];
         self.transport.send(&[SOFT_RESET])?;
         let deadline = self.now_s() + self.config.timeouts.estop_confirm_s;
         loop {
@@ -722,6 +753,7 @@ mod tests {
     use super::*;
     use crate::axis::paper_platform;
     use crate::clock::{Clock, ManualClock};
+    use crate::protocol::AxisStatus;
     use crate::transport::TransportError;
     use std::sync::{Arc, Mutex};
 
@@ -761,6 +793,19 @@ mod tests {
         /// The next status report gives this position instead (a report garbled on the line).
         glitch: Option<[f64; 2]>,
         lines: Vec<String>,
+        /// `$H`: reads that find nothing before its answer (GRBL answers nothing while homing).
+        home_polls: u32,
+        /// `$H`'s answer (None: `ok`, which puts the machine at `home_mpos`, Idle).
+        home_answer: Option<&'static str>,
+        /// Where `$H`'s `ok` leaves the machine, mm.
+        home_mpos: [f64; 2],
+        /// Reads left before `$H` is answered, while it runs.
+        pending_home: Option<u32>,
+        /// `?` received while `$H` ran.
+        queries_while_homing: u32,
+        /// `G92` sets the work offset (else it stays 0).
+        track_g92: bool,
+        wco: [f64; 2],
     }
 
     impl Transport for Fake {
@@ -768,7 +813,13 @@ mod tests {
             let mut s = self.inner.lock().map_err(|_| TransportError::TimedOut)?;
             for &b in bytes {
                 match b {
-                    SOFT_RESET => s.out.extend_from_slice(b"\r\nGrbl 1.1h ['$' for help]\r\n"),
+                    SOFT_RESET => {
+                        if s.pending_home.take().is_some() {
+                            s.out.extend_from_slice(b"ALARM:6\r\n");
+                            s.state = Some("Alarm");
+                        }
+                        s.out.extend_from_slice(b"\r\nGrbl 1.1h ['$' for help]\r\n");
+                    }
                     CYCLE_START => {
                         s.resumes += 1;
                         if s.resumes_ignored > 0 {
@@ -778,6 +829,7 @@ mod tests {
                         }
                     }
                     FEED_HOLD | JOG_CANCEL => {}
+                    STATUS_QUERY if s.pending_home.is_some() => s.queries_while_homing += 1,
                     STATUS_QUERY => {
                         let state = match (s.state, s.sleep_requested) {
                             (Some(st), _) => st,
@@ -785,11 +837,13 @@ mod tests {
                             (None, false) => "Idle",
                         };
                         let r = format!(
-                            "<{}|MPos:{:.3},{:.3},0.000|Bf:{},128|FS:0,0|WCO:0.000,0.000,0.000>\r\n",
+                            "<{}|MPos:{:.3},{:.3},0.000|Bf:{},128|FS:0,0|WCO:{:.3},{:.3},0.000>\r\n",
                             state,
                             s.glitch.map_or(s.mpos[0], |g| g[0]),
                             s.glitch.take().map_or(s.mpos[1], |g| g[1]),
-                            s.blocks_free.unwrap_or(15)
+                            s.blocks_free.unwrap_or(15),
+                            s.wco[0],
+                            s.wco[1]
                         );
                         s.out.extend_from_slice(r.as_bytes());
                     }
@@ -831,7 +885,16 @@ mod tests {
                             s.out.extend_from_slice(e.as_bytes());
                         } else if s.lose_oks > 0 && l.starts_with("$J=") {
                             s.lose_oks -= 1;
+                        } else if l == "$H" {
+                            s.pending_home = Some(s.home_polls);
                         } else if !(s.silent && l.starts_with("$J=")) {
+                            if s.track_g92 && l.starts_with("G92") {
+                                for w in l.split_whitespace().skip(1) {
+                                    let i = usize::from(w.starts_with('Y'));
+                                    let v: f64 = w[1..].parse().expect("a G92 number");
+                                    s.wco[i] = s.mpos[i] - v;
+                                }
+                            }
                             s.out.extend_from_slice(b"ok\r\n");
                         }
                         s.lines.push(l);
@@ -844,6 +907,24 @@ mod tests {
 
         fn recv(&mut self, buf: &mut [u8], _timeout: Duration) -> Result<usize, TransportError> {
             let mut s = self.inner.lock().map_err(|_| TransportError::TimedOut)?;
+            match s.pending_home {
+                Some(0) if s.out.is_empty() => {
+                    s.pending_home = None;
+                    match s.home_answer {
+                        Some(a) => {
+                            s.out.extend_from_slice(a.as_bytes());
+                            s.state = Some("Alarm");
+                        }
+                        None => {
+                            s.out.extend_from_slice(b"ok\r\n");
+                            s.mpos = s.home_mpos;
+                            s.state = None;
+                        }
+                    }
+                }
+                Some(n) if s.out.is_empty() => s.pending_home = Some(n - 1),
+                _ => {}
+            }
             if s.out.is_empty() {
                 return Err(TransportError::TimedOut);
             }
@@ -863,9 +944,12 @@ mod tests {
         let fake = Fake::default();
         {
             let mut s = fake.inner.lock().expect("lock");
-            let exp =
-                expected_settings([&axes[0], &axes[1]], ['X', 'Y'], SettingsOptions::default())
-                    .expect("fits");
+            let exp = expected_settings(
+                [&axes[0], &axes[1]],
+                config.axis_letters,
+                config.settings_options(),
+            )
+            .expect("fits");
             s.dump = exp.iter().map(|e| e.fix_line() + "\r\n").collect();
         }
         let clock = ManualClock::new();
@@ -1411,5 +1495,183 @@ mod tests {
         assert_eq!(d.counters().reports_unparsed, 1, "{:?}", d.counters());
         let lift = d.last_status().expect("status").position_usteps[1];
         assert_eq!(lift, 50.0 * 800.0);
+    }
+
+    /// GRBL homes both of controller A's axes (level X, lift Y) at a seek rate of 480 mm/min.
+    fn homing_config() -> GrblConfig {
+        GrblConfig {
+            homing: Some(GrblHoming {
+                slots: [true, true],
+                seek_per_min: 480.0,
+            }),
+            ..GrblConfig::default()
+        }
+    }
+
+    /// A board set up for homing, in its alarm lock, whose `$H` is answered after `polls` empty
+    /// reads with `answer` (None: `ok`, leaving the machine 1 mm above the switches of its 400
+    /// and 75 mm travels, as GRBL sets it: -$13N + $27). Connected, both slots asked to home.
+    fn homing_board(
+        polls: u32,
+        answer: Option<&'static str>,
+    ) -> (GrblDriver<Fake>, Fake, ManualClock) {
+        let (mut d, fake, clock, axes) = rig(homing_config());
+        {
+            let mut s = fake.inner.lock().expect("lock");
+            s.state = Some("Alarm");
+            s.mpos = [12.0, 3.0];
+            s.track_g92 = true;
+            s.home_polls = polls;
+            s.home_answer = answer;
+            s.home_mpos = [-399.0, -74.0];
+        }
+        d.connect([&axes[0], &axes[1]])
+            .expect("connect in the alarm lock, which $H clears");
+        d.home(AxisSlot::One, 1).expect("home level");
+        d.home(AxisSlot::Two, 1).expect("home lift");
+        (d, fake, clock)
+    }
+
+    /// Queries every 20 ms until a fault or `HOMED` on slot 1; returns the feedbacks seen.
+    fn query_until_homed(
+        d: &mut GrblDriver<Fake>,
+        clock: &ManualClock,
+    ) -> Result<Vec<Feedback>, DriverError> {
+        let mut seen = Vec::new();
+        for _ in 0..200 {
+            let fb = d.query()?;
+            seen.push(fb);
+            if fb.status[0].has(AxisStatus::HOMED) {
+                break;
+            }
+            clock.advance(Duration::from_millis(20));
+        }
+        Ok(seen)
+    }
+
+    // `home = "grbl"`: connect leaves the alarm lock and the position alone, one `$H` homes both
+    // slots, no `?` is sent while it runs (GRBL answers none inside its cycle), and after its
+    // `ok` the G92 declares each axis 1 mm (the pull-off, 800 steps) above its lower switch at
+    // travel_min = 0 mm.
+    #[test]
+    fn grbl_homing_sends_one_dollar_h_then_declares_the_pulled_off_position() {
+        let (mut d, fake, clock) = homing_board(10, None);
+        let seen = query_until_homed(&mut d, &clock).expect("homes");
+        let (last, running) = seen.split_last().expect("feedback");
+        assert!(running.len() >= 10, "{seen:?}");
+        for fb in running {
+            for st in fb.status {
+                assert!(
+                    st.has(AxisStatus::HOMING) && !st.has(AxisStatus::HOMED),
+                    "{fb:?}"
+                );
+                assert!(!st.has(AxisStatus::ESTOP), "{fb:?}");
+            }
+        }
+        assert_eq!(last.positions_usteps, [800, 800]);
+        for st in last.status {
+            assert!(
+                st.has(AxisStatus::HOMED) && !st.has(AxisStatus::HOMING),
+                "{last:?}"
+            );
+        }
+        let p = paper_platform();
+        for a in &p[..2] {
+            let a = a.validate().expect("valid");
+            assert_eq!(homed_position_usteps(&a), Some(800));
+        }
+        let s = fake.inner.lock().expect("lock");
+        assert_eq!(s.queries_while_homing, 0);
+        let lines = &s.lines;
+        assert_eq!(lines.iter().filter(|l| *l == "$H").count(), 1, "{lines:?}");
+        assert!(!lines.iter().any(|l| l == "$X"), "{lines:?}");
+        let g92: Vec<&String> = lines.iter().filter(|l| l.starts_with("G92")).collect();
+        assert_eq!(g92, ["G92 X1.000 Y1.000"], "{lines:?}");
+        drop(s);
+        // Homed stays said; the stream then starts from the homed position.
+        let fb = d.query().expect("query");
+        assert!(fb.status[1].has(AxisStatus::HOMED), "{fb:?}");
+        d.send_tick(moves([900.0, 800.0])).expect("streams");
+        d.finish_tick().expect("no fault");
+    }
+
+    // A failed cycle (ALARM:6-9, then GRBL's `ok` and banner) is a controller fault naming the
+    // alarm and its meaning; the link stays faulted.
+    #[test]
+    fn grbl_homing_alarms_are_faults_named_by_their_meaning() {
+        for (code, words) in [
+            (6, "the homing cycle was reset"),
+            (7, "the safety door opened"),
+            (8, "pulling off did not release the limit switch"),
+            (9, "no limit switch found"),
+        ] {
+            let answer: &'static str = Box::leak(
+                format!("ALARM:{code}\r\nok\r\n\r\nGrbl 1.1h ['$' for help]\r\n").into_boxed_str(),
+            );
+            let (mut d, _fake, clock) = homing_board(3, Some(answer));
+            let e = query_until_homed(&mut d, &clock).expect_err("a fault");
+            let text = e.to_string();
+            assert!(matches!(e, DriverError::Controller(_)), "{e:?}");
+            assert!(
+                text.contains(&format!("ALARM:{code}")) && text.contains(words),
+                "{text}"
+            );
+            assert!(d.query().is_err(), "sticky");
+        }
+        // `$H` refused: homing off on the board.
+        let (mut d, _fake, clock) = homing_board(0, Some("error:5\r\n"));
+        let text = query_until_homed(&mut d, &clock)
+            .expect_err("refused")
+            .to_string();
+        assert!(
+            text.contains("refused `$H`") && text.contains("error:5"),
+            "{text}"
+        );
+    }
+
+    // A stop while `$H` runs is a soft reset (GRBL ignores a feed hold in its cycle), confirmed
+    // by the banner; queries are then status queries again.
+    #[test]
+    fn a_stop_while_grbl_homes_is_a_confirmed_soft_reset() {
+        let (mut d, fake, _clock) = homing_board(1000, None);
+        d.query().expect("homing");
+        d.stop().expect("the reset is confirmed");
+        let fb = d.query().expect("a status report");
+        assert!(
+            fb.status[0].has(AxisStatus::ESTOP),
+            "Alarm after ALARM:6: {fb:?}"
+        );
+        assert!(!fb.status[0].has(AxisStatus::HOMING), "{fb:?}");
+        assert_eq!(fake.inner.lock().expect("lock").pending_home, None);
+    }
+
+    // A board not set up for homing is refused at connect with the lines of $22-$27; a driver
+    // without GRBL homing refuses to home.
+    #[test]
+    fn homing_needs_22_to_27_and_a_homing_config() {
+        let (mut d, fake, _clock, axes) = rig(GrblConfig::default());
+        assert!(matches!(
+            d.home(AxisSlot::One, 100),
+            Err(DriverError::Refused(_))
+        ));
+        let dump = fake.inner.lock().expect("lock").dump.clone();
+        let mut d = GrblDriver::new(fake.clone(), homing_config(), Arc::new(ManualClock::new()));
+        fake.inner.lock().expect("lock").dump = dump;
+        let text = d
+            .connect([&axes[0], &axes[1]])
+            .expect_err("refused")
+            .to_string();
+        // 480 mm/min seek (8 mm/s, half the 16 mm/s limit), a tenth of it to locate, X and Y
+        // (bits 0 and 1) toward their lower switch, GRBL's debounce and pull-off.
+        for line in [
+            "$22=1",
+            "$23=3",
+            "$24=48.000",
+            "$25=480.000",
+            "$26=250",
+            "$27=1.000",
+        ] {
+            assert!(text.lines().any(|l| l == line), "{line} missing: {text}");
+        }
     }
 }

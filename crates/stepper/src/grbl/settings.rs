@@ -183,6 +183,12 @@ pub enum SettingsError {
         "GRBL soft limits ($20=1) cannot be used with the continuous axis `{0}` on the same controller"
     )]
     SoftLimitsOnContinuous(String),
+    /// GRBL homing was asked for on a continuous axis, which has no switch.
+    #[error("GRBL cannot home the continuous axis `{0}`: it has no travel ends and no switch")]
+    HomingContinuous(String),
+    /// A homing seek rate that is not finite and positive, or above an axis's rate.
+    #[error("GRBL homing seek rate {0} units/min must be > 0 and within the homed axes' rates")]
+    HomingRate(f64),
     /// The axis' top speed needs a step rate above what GRBL generates.
     #[error(
         "axis `{axis}` needs {steps_per_s:.0} steps/s at its top speed; GRBL generates at most {max:.0}"
@@ -197,13 +203,46 @@ pub enum SettingsError {
     },
 }
 
+/// GRBL's homing pull-off (`$27`), GRBL units (mm, or degrees on an angular axis): GRBL's
+/// default, which clears a common microswitch's hysteresis. After `$H` a homed axis rests this far
+/// above its lower switch ([`homed_position_usteps`]).
+pub const HOMING_PULLOFF_UNITS: f64 = 1.0;
+
+/// GRBL's homing switch debounce (`$26`), ms: GRBL's default.
+pub const HOMING_DEBOUNCE_MS: u32 = 250;
+
+/// The locate feed (`$24`) as a share of the seek rate (`$25`): GRBL finds the switch at the
+/// seek rate, pulls off and finds it again at this slower feed, for a repeatable trip point
+/// (GRBL's defaults: 25 of 500 mm/min; a tenth keeps the locate pass, at most five pull-offs
+/// long, within seconds).
+pub const HOMING_LOCATE_SHARE: f64 = 0.1;
+
+/// GRBL's own homing cycle on one controller (`home = "grbl"`, `$H`): what `$22`-`$27` must say.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GrblHoming {
+    /// Which of the controller's two slots GRBL homes, each toward its lower switch.
+    pub slots: [bool; 2],
+    /// Seek rate (`$25`), GRBL units/min (mm/min, or deg/min): the slowest homing speed of the
+    /// homed axes (GRBL has one seek rate for all of them).
+    pub seek_per_min: f64,
+}
+
+/// Where a homed axis stands after GRBL's `$H`, microsteps: its lower switch (`travel_min`)
+/// plus GRBL's pull-off ([`HOMING_PULLOFF_UNITS`]); `None` for an axis without travel ends.
+pub fn homed_position_usteps(axis: &Axis) -> Option<i64> {
+    let pulloff = GrblUnits::of(axis).to_usteps(HOMING_PULLOFF_UNITS).round() as i64;
+    axis.travel_min_usteps().map(|lo| lo + pulloff)
+}
+
 /// Options that change the expected settings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SettingsOptions {
     /// GRBL's soft limits on (`$20=1`, which GRBL allows only with homing, `$22=1`): only
-    /// meaningful when the axes are homed (`home = "lower-switch"`), since GRBL's travel is
-    /// counted from the homing switch. Default off.
+    /// meaningful when GRBL homes the axes (`home = "grbl"`), since GRBL's travel is counted
+    /// from the homing switch. Default off.
     pub soft_limits: bool,
+    /// GRBL's homing cycle (`$22=1` and `$23`-`$27`), when GRBL homes the axes. Default none.
+    pub homing: Option<GrblHoming>,
 }
 
 /// Checks the letters: each X, Y or Z, and distinct.
@@ -225,7 +264,12 @@ pub fn grbl_axes(letters: [char; 2]) -> Result<[GrblAxis; 2], SettingsError> {
 /// | `$10` | 3 | status reports carry the machine position and the buffer state |
 /// | `$13` | 0 | reports in mm (and degrees) |
 /// | `$20` | 0 or 1 | soft limits, [`SettingsOptions::soft_limits`] |
-/// | `$22` | 1 | only with soft limits (GRBL requires homing for them) |
+/// | `$22` | 1 | with GRBL homing, or soft limits (GRBL requires homing for them) |
+/// | `$23` | mask | with GRBL homing: the homed axes home toward their lower switch |
+/// | `$24` | seek x [`HOMING_LOCATE_SHARE`] | with GRBL homing: locate feed, units/min |
+/// | `$25` | [`GrblHoming::seek_per_min`] | with GRBL homing: seek rate, units/min |
+/// | `$26` | [`HOMING_DEBOUNCE_MS`] | with GRBL homing: switch debounce, ms |
+/// | `$27` | [`HOMING_PULLOFF_UNITS`] | with GRBL homing: pull-off, mm or deg |
 /// | `$10N` | usteps_per_unit / units_per_si | steps/mm or steps/deg |
 /// | `$11N` | max speed x 60 | mm/min or deg/min |
 /// | `$12N` | max acceleration | mm/s^2 or deg/s^2 |
@@ -259,7 +303,9 @@ pub fn expected_settings(
         flag(13, 0, "report inches, 0 = mm"),
         flag(20, u32::from(options.soft_limits), "soft limits"),
     ];
-    if options.soft_limits {
+    if let Some(h) = options.homing {
+        out.extend(homing_settings(axes, grbl, h)?);
+    } else if options.soft_limits {
         out.push(flag(22, 1, "homing cycle, needed by soft limits"));
     }
     let mut per_axis = Vec::new();
@@ -306,6 +352,68 @@ pub fn expected_settings(
     per_axis.sort_by_key(|s| s.number);
     out.extend(per_axis);
     Ok(out)
+}
+
+/// `$22`-`$27` for GRBL's homing cycle `h` on `axes` wired to `grbl`.
+fn homing_settings(
+    axes: [&Axis; 2],
+    grbl: [GrblAxis; 2],
+    h: GrblHoming,
+) -> Result<Vec<ExpectedSetting>, SettingsError> {
+    let mut mask = 0u32;
+    let mut letters = String::new();
+    for i in 0..2 {
+        if !h.slots[i] {
+            continue;
+        }
+        if axes[i].is_continuous() {
+            return Err(SettingsError::HomingContinuous(axes[i].name().to_string()));
+        }
+        let rate_per_min =
+            axes[i].config().max_speed_m_or_rad_per_s * GrblUnits::of(axes[i]).units_per_si * 60.0;
+        if !(h.seek_per_min.is_finite()
+            && h.seek_per_min > 0.0
+            && h.seek_per_min <= rate_per_min * (1.0 + 1e-9))
+        {
+            return Err(SettingsError::HomingRate(h.seek_per_min));
+        }
+        mask |= 1 << grbl[i].index();
+        letters.push(grbl[i].letter());
+    }
+    let setting = |number: u16, value: f64, decimals: usize, what: String| ExpectedSetting {
+        number,
+        value,
+        decimals,
+        what,
+    };
+    Ok(vec![
+        setting(22, 1.0, 0, "homing cycle, 1 = on ($H)".into()),
+        setting(
+            23,
+            f64::from(mask),
+            0,
+            format!("homing direction mask, {letters} toward the lower switch"),
+        ),
+        setting(
+            24,
+            h.seek_per_min * HOMING_LOCATE_SHARE,
+            3,
+            "homing locate feed, units/min".into(),
+        ),
+        setting(25, h.seek_per_min, 3, "homing seek rate, units/min".into()),
+        setting(
+            26,
+            f64::from(HOMING_DEBOUNCE_MS),
+            0,
+            "homing switch debounce, ms".into(),
+        ),
+        setting(
+            27,
+            HOMING_PULLOFF_UNITS,
+            3,
+            "homing pull-off, mm or deg".into(),
+        ),
+    ])
 }
 
 /// A `$$` dump: `(number, value)` pairs in the order received.
@@ -439,6 +547,58 @@ mod tests {
         }
     }
 
+    // GRBL homing: $22-$27 in setting order after $20, the direction mask the homed letters'
+    // bits (GRBL's axis index), a tenth of the seek rate to locate, GRBL's debounce and pull-off;
+    // a continuous axis cannot be homed; the homed position is the switch plus the pull-off.
+    #[test]
+    fn grbl_homing_settings_and_position() {
+        let p = paper();
+        let opts = |slots| SettingsOptions {
+            soft_limits: false,
+            homing: Some(GrblHoming {
+                slots,
+                seek_per_min: 480.0,
+            }),
+        };
+        let a = expected_settings([&p[0], &p[1]], ['X', 'Y'], opts([true, true])).expect("fits");
+        let numbers: Vec<u16> = a.iter().map(|e| e.number).take(10).collect();
+        assert_eq!(numbers, [1, 10, 13, 20, 22, 23, 24, 25, 26, 27]);
+        for (n, v) in [
+            (22, 1.0),
+            (23, 3.0),
+            (24, 48.0),
+            (25, 480.0),
+            (26, 250.0),
+            (27, 1.0),
+        ] {
+            assert!((value(&a, n) - v).abs() < 1e-9, "${n}: {}", value(&a, n));
+        }
+        // Swing on Z (bit 2) homed, rotary on X not: mask 4.
+        let b = expected_settings([&p[2], &p[3]], ['Z', 'X'], opts([true, false])).expect("fits");
+        assert_eq!(value(&b, 23), 4.0);
+        assert!(b.iter().any(|e| e.fix_line() == "$26=250"));
+        assert!(matches!(
+            expected_settings([&p[2], &p[3]], ['Y', 'Z'], opts([false, true])),
+            Err(SettingsError::HomingContinuous(_))
+        ));
+        // 480 deg/min is the swing's 8 deg/s limit: 481 is above it.
+        let too_fast = SettingsOptions {
+            homing: Some(GrblHoming {
+                slots: [true, false],
+                seek_per_min: 481.0,
+            }),
+            ..SettingsOptions::default()
+        };
+        assert!(matches!(
+            expected_settings([&p[2], &p[3]], ['Y', 'Z'], too_fast),
+            Err(SettingsError::HomingRate(_))
+        ));
+        // Level: 0 mm + 1 mm x 800 steps/mm; swing: -15 deg + 1 deg x 2000 steps/deg.
+        assert_eq!(homed_position_usteps(&p[0]), Some(800));
+        assert_eq!(homed_position_usteps(&p[2]), Some(-28_000));
+        assert_eq!(homed_position_usteps(&p[3]), None);
+    }
+
     #[test]
     fn units_and_decimals_resolve_one_step() {
         let p = paper();
@@ -466,14 +626,20 @@ mod tests {
             expected_settings(
                 [&p[2], &p[3]],
                 ['X', 'Y'],
-                SettingsOptions { soft_limits: true }
+                SettingsOptions {
+                    soft_limits: true,
+                    ..SettingsOptions::default()
+                }
             ),
             Err(SettingsError::SoftLimitsOnContinuous(_))
         ));
         let soft = expected_settings(
             [&p[0], &p[1]],
             ['X', 'Y'],
-            SettingsOptions { soft_limits: true },
+            SettingsOptions {
+                soft_limits: true,
+                ..SettingsOptions::default()
+            },
         )
         .expect("fits");
         assert_eq!(value(&soft, 20), 1.0);
