@@ -313,7 +313,7 @@ mod tests {
         );
         assert!(e.message.contains("continuous"), "{e}");
         let e = parse("[axes.level]\nhome = \"upper\"\n").expect_err("bad mode");
-        assert!(e.message.contains("\"lower-switch\" or \"none\""), "{e}");
+        assert!(e.message.contains("\"grbl\" or \"none\""), "{e}");
         let e = parse("[axes.level]\nhome_speed_mm_s = 17\n").expect_err("too fast");
         assert_eq!(e.key.as_deref(), Some("axes.level.home_speed_mm_s"), "{e}");
         assert!(e.message.contains("<= 16"), "{e}");

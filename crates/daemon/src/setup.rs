@@ -125,6 +125,11 @@ impl Setup {
             });
         }
         let homing = crate::homing::Homing::derive(&config.homing, &axes);
+        for (c, l) in ControllerId::ALL.into_iter().zip(links.iter_mut()) {
+            if let DriverConfig::Grbl(g) = &mut l.driver {
+                g.homing = homing.grbl_homing(c, &axes);
+            }
+        }
         Ok(Setup {
             homing,
             config_path,
@@ -136,6 +141,17 @@ impl Setup {
             links: PerController(to_array(links)),
             notes,
         })
+    }
+
+    /// No axis homed (`--no-home`): neither by `HM` nor by a GRBL board's own cycle, whose
+    /// settings are then not expected either.
+    pub fn without_homing(&mut self) {
+        self.homing = crate::homing::Homing::none();
+        for l in self.links.0.iter_mut() {
+            if let DriverConfig::Grbl(g) = &mut l.driver {
+                g.homing = None;
+            }
+        }
     }
 
     /// The config's path as messages name it.

@@ -39,8 +39,8 @@ impl DriverKind {
         }
     }
 
-    /// Whether the daemon can home an axis through this driver with the protocol's `HM`
-    /// (GRBL has its own cycle, which the driver does not run).
+    /// Whether the daemon can home an axis through this driver with the protocol's `HM` (a GRBL
+    /// board runs its own cycle instead, `$H`: `home = "grbl"`, [`Driver::home`]).
     pub fn homes_with_hm(self) -> bool {
         match self {
             DriverKind::Native => true,

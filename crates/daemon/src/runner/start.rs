@@ -444,7 +444,8 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
 }
 
 /// The platform config validated into the run's setup, with the homing the command line asks
-/// for: none under `--no-home`, and a GRBL controller refused where an axis would home.
+/// for: none under `--no-home`, and a homing mode refused where the controller's driver cannot
+/// do it (`homing::check_drivers`).
 fn load_setup(opts: &RunOptions) -> anyhow::Result<(Config, Setup)> {
     let config = match &opts.config {
         Some(p) => Config::load(p)?,
@@ -452,18 +453,23 @@ fn load_setup(opts: &RunOptions) -> anyhow::Result<(Config, Setup)> {
     };
     let mut setup = Setup::new(&config)?;
     if opts.no_home {
-        setup.homing = crate::homing::Homing::none();
-    } else if !opts.simulate {
+        setup.without_homing();
+    } else {
         // Under --simulate the virtual controllers (native, with switches) stand in for any
-        // driver; a real GRBL board cannot home through this daemon.
+        // driver, and home a GRBL board's axes with HM.
         crate::homing::check_drivers(
             &setup.homing,
             [
                 setup.links[ControllerId::A].driver.kind(),
                 setup.links[ControllerId::B].driver.kind(),
             ],
+            &setup.axes,
             setup.config_path(),
+            opts.simulate,
         )?;
+        if opts.simulate {
+            setup.homing = setup.homing.simulated(&setup.axes);
+        }
     }
     setup.notes.push(if opts.no_home {
         "homing: none (--no-home): the counters are trusted as the controllers report them".into()

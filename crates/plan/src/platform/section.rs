@@ -120,6 +120,9 @@ pub enum HomeMode {
     /// `"none"`: the counter is trusted as it is (the default for the continuous rotary
     /// table, which has no switch).
     None,
+    /// `"grbl"`: a GRBL board's own homing cycle (`$H`) to the lower switch; the axis then
+    /// rests GRBL's pull-off above it (docs/controllers.md, "Homing a GRBL board").
+    Grbl,
 }
 
 impl HomeMode {
@@ -128,6 +131,7 @@ impl HomeMode {
         match self {
             HomeMode::LowerSwitch => "lower-switch",
             HomeMode::None => "none",
+            HomeMode::Grbl => "grbl",
         }
     }
 }
@@ -315,11 +319,12 @@ fn apply_homing(
     if let Some(m) = home {
         h.mode = match m.get_ref().as_str() {
             "lower-switch" if !a.continuous => HomeMode::LowerSwitch,
-            "lower-switch" => {
+            "grbl" if !a.continuous => HomeMode::Grbl,
+            "lower-switch" | "grbl" => {
                 return Err(l.err(
                     m.span(),
                     &format!("axes.{name}.home"),
-                    "\"lower-switch\" needs a lower limit switch, and this axis is continuous (no travel ends, no switches): allowed \"none\"".into(),
+                    format!("\"{}\" needs a lower limit switch, and this axis is continuous (no travel ends, no switches): allowed \"none\"", m.get_ref()),
                 ));
             }
             "none" => HomeMode::None,
@@ -328,7 +333,7 @@ fn apply_homing(
                     m.span(),
                     &format!("axes.{name}.home"),
                     format!(
-                        "\"{other}\" is not a homing mode: allowed \"lower-switch\" or \"none\""
+                        "\"{other}\" is not a homing mode: allowed \"lower-switch\", \"grbl\" or \"none\""
                     ),
                 ));
             }
