@@ -3,9 +3,10 @@
 //! own empty working directory (it keeps its settings in `EEPROM.DAT` there).
 //!
 //! The tests find the executable through `PLATFORMD_GRBL_SIM` (`.ci/run` builds it and sets it)
-//! and say plainly that they were skipped when it is unset. The simulator spins two threads at
-//! 100 % CPU, so the tests hold one lock and run one firmware at a time. Everything runs on the
-//! system clock: the firmware runs in real time.
+//! and say plainly that they were skipped when it is unset. The simulator needs about a quarter of
+//! a core (build.sh's host glue), and the tests still hold one lock so that their firmwares and
+//! daemons do not share the cores with another test's. Everything runs on the system clock: the
+//! firmware runs in real time, and every run is judged in full, without retries.
 
 use std::fs::OpenOptions;
 use std::path::PathBuf;
@@ -17,8 +18,8 @@ use serialport::{SerialPort, TTYPort};
 use stepper::axis::{Axis, paper_platform};
 use stepper::clock::{SharedClock, SystemClock};
 use stepper::driver::{Driver, DriverError, TickReply};
-use stepper::grbl::{GrblConfig, GrblDriver, GrblState};
-use stepper::protocol::AxisMove;
+use stepper::grbl::{GrblConfig, GrblDriver, GrblHoming, GrblState};
+use stepper::protocol::{AxisMove, AxisSlot};
 use stepper::transport::SerialTransport;
 
 mod grbl_daemon;
@@ -26,29 +27,6 @@ mod grbl_daemon;
 mod util;
 
 use crate::util::{pty_lock, temp_dir};
-
-/// A fault the simulator causes even with its clock at real time, named (docs/controllers.md),
-/// or None:
-/// - the stepper frozen in Jog while the firmware still answers ("The simulator's clock":
-///   grbl-sim's status register is one global both its threads save and restore, which can
-///   leave the stepper interrupt disabled for good; read in its code);
-/// - queued motion dropped, or GRBL at rest off its plan ("Lines garbled by the simulator":
-///   seen in CI's logs at real time, GRBL's planner emptied short of its segments mid-run, and
-///   GRBL Idle with nothing queued 215 microsteps from the last target it accepted; the
-///   firmware drops queued motion only on a jog cancel or a reset, which the driver sends only
-///   when it stops, and at rest it stands at its last accepted target unless it lost count of
-///   its steps or ran a line its serial race changed).
-pub(crate) fn simulator_symptom(t: &str) -> Option<&'static str> {
-    if t.contains("GRBL stopped following") && t.contains("(state Jog") {
-        Some("a firmware's stepper froze in Jog")
-    } else if t.contains("GRBL dropped its queued motion") {
-        Some("a firmware dropped its queued motion")
-    } else if t.contains("GRBL came to rest off its plan") {
-        Some("a firmware came to rest off its plan")
-    } else {
-        None
-    }
-}
 
 static SIM_LOCK: Mutex<()> = Mutex::new(());
 
@@ -494,86 +472,52 @@ fn grbl_streams_a_two_axis_sine_in_real_time() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(20.0);
-    // The simulated firmware keeps real time only while it gets the CPU: its main thread
-    // simulates the 16 MHz AVR cycle by cycle and needs most of a core (docs/controllers.md,
-    // "The simulator's clock"). Its clock is measured before and after the stream: where it kept
-    // real time, any fault fails the test; where the machine starved it, the driver faulting on
-    // the lag or the stall is what it must do, the stream cannot be judged, and it is said and
-    // tried again on a fresh firmware, at most three times.
-    let mut attempt = 0;
-    let (mut d, config, run, c, _sim, clock_before) = loop {
-        attempt += 1;
-        let config = tolerant();
-        let (sim, mut d, clock, axes, mut spare, clock_before) =
-            setup_and_connect(&exe, "grbl-stream", config.clone());
-        // Answers before the stream (error:7 of a fresh EEPROM at power-up) are not the stream's.
-        let errors_before = d.counters().errors;
-        let run = stream(&mut d, &clock, &axes, duration_s, |_| {});
-        let mut c = *d.counters();
-        c.errors -= errors_before;
-        let rms = c.following_rms_usteps().unwrap_or([f64::NAN; 2]);
-        let res = [0, 1].map(|i| axes[i].resolution_m_or_rad() * 1e3);
-        eprintln!(
-            "GRBL stream {duration_s} s (last error {:?}) (lead {} s, segment {} s, poll {} Hz): {} reports parsed, \
-             {} unparsed, {} segments sent, {} skipped (buffer full), {} idle, at most {} bytes in \
-             flight, {} ok, {} error, {} dry restarts; following error RMS level {:.3} mm, lift {:.3} mm; lag mean \
-             {:.3} s, max {:.3} s, last {:?} s; feed scale now {:.3}",
-            d.last_error(),
-            config.lead_s,
-            config.segment_s,
-            config.poll_hz,
-            c.reports_parsed,
-            c.reports_unparsed,
-            c.segments_sent,
-            c.segments_skipped,
-            c.segments_idle,
-            c.max_in_flight_bytes,
-            c.oks,
-            c.errors,
-            c.dry_restarts,
-            rms[0] * res[0],
-            rms[1] * res[1],
-            c.mean_lag_s().unwrap_or(f64::NAN),
-            c.max_lag_s,
-            d.stats().lag_s,
-            d.feed_scale(),
-        );
-        let Some((t, e)) = &run.error else {
-            break (d, config, run, c, sim, clock_before);
-        };
-        // As the daemon does: the soft reset repeated until a (starved) firmware confirms it.
-        stepper::driver::estop_until_confirmed(&mut d, stepper::driver::ESTOP_CONFIRM_WITHIN)
-            .expect("the soft reset of a faulted firmware is confirmed");
+    // One stream on a fresh firmware, judged in full: build.sh's simulator keeps real time on a
+    // quarter of a core (shared/peers/grbl/README.md), so no fault is excused. Its clock is
+    // measured before and after, and said with any fault.
+    let config = tolerant();
+    let (_sim, mut d, clock, axes, mut spare, clock_before) =
+        setup_and_connect(&exe, "grbl-stream", config.clone());
+    // Answers before the stream (error:7 of a fresh EEPROM at power-up) are not the stream's.
+    let errors_before = d.counters().errors;
+    let run = stream(&mut d, &clock, &axes, duration_s, |_| {});
+    let mut c = *d.counters();
+    c.errors -= errors_before;
+    let rms = c.following_rms_usteps().unwrap_or([f64::NAN; 2]);
+    let res = [0, 1].map(|i| axes[i].resolution_m_or_rad() * 1e3);
+    eprintln!(
+        "GRBL stream {duration_s} s (last error {:?}) (lead {} s, segment {} s, poll {} Hz): {} reports parsed, \
+         {} unparsed, {} segments sent, {} skipped (buffer full), {} idle, at most {} bytes in \
+         flight, {} ok, {} error, {} dry restarts; following error RMS level {:.3} mm, lift {:.3} mm; lag mean \
+         {:.3} s, max {:.3} s, last {:?} s; feed scale now {:.3}",
+        d.last_error(),
+        config.lead_s,
+        config.segment_s,
+        config.poll_hz,
+        c.reports_parsed,
+        c.reports_unparsed,
+        c.segments_sent,
+        c.segments_skipped,
+        c.segments_idle,
+        c.max_in_flight_bytes,
+        c.oks,
+        c.errors,
+        c.dry_restarts,
+        rms[0] * res[0],
+        rms[1] * res[1],
+        c.mean_lag_s().unwrap_or(f64::NAN),
+        c.max_lag_s,
+        d.stats().lag_s,
+        d.feed_scale(),
+    );
+    if let Some((t, e)) = &run.error {
         let clock_after = sim_clock_rates(&mut [&mut spare], Duration::from_secs(3));
-        let rates = format!(
-            "simulated clock {} before, {} after",
+        panic!(
+            "the stream failed at t = {t:.2} s (simulated clock {} before, {} after): {e}",
             rates_text(&clock_before),
             rates_text(&clock_after)
         );
-        // The simulator's own symptoms are taken even with its clock at real time.
-        let symptom = simulator_symptom(&e.to_string());
-        assert!(
-            symptom.is_some() || !(all_real_time(&clock_before) && all_real_time(&clock_after)),
-            "the stream failed at t = {t:.2} s (attempt {attempt}) although the firmware kept real \
-             time ({rates}): {e}"
-        );
-        let why = symptom.unwrap_or("the firmware fell behind real time");
-        if attempt == 3 {
-            // Three faults the simulator caused in a row (a starved firmware, or one of its
-            // named symptoms): the driver noticed each time and faulted, which is what it must
-            // do; the stream's own figures cannot be judged. Said plainly.
-            eprintln!(
-                "SEEN: three streams ended in a fault the simulator causes (the last: {why}, \
-                 {rates}; real time needs {REAL_TIME_RATE}x); the last stream faulted at \
-                 t = {t:.2} s as it must ({e}); the stream was not judged"
-            );
-            return;
-        }
-        eprintln!(
-            "attempt {attempt}: {why} ({rates}) and the driver faulted at t = {t:.2} s ({e}); \
-             trying again"
-        );
-    };
+    }
     eprintln!(
         "the stream completed; simulated clock {} before",
         rates_text(&clock_before)
@@ -594,24 +538,16 @@ fn grbl_streams_a_two_axis_sine_in_real_time() {
         c.reports_parsed
     );
     assert!(d.stats().lag_s.is_some(), "the lag was measured");
-    match d.stop() {
-        Ok(()) => assert_eq!(d.last_status().map(|s| s.state), Some(GrblState::Idle)),
-        // The stepper frozen in Jog (docs/controllers.md, "The simulator's clock": grbl-sim's
-        // shared status register can leave its stepper interrupt disabled for good; read in its
-        // code, not observed; seen in CI): the decelerating stop cannot
-        // come to rest. The fault path must still end stopped and confirmed, as the daemon's
-        // does: the soft reset is repeated until the firmware confirms it. Said, not passed
-        // silently.
-        Err(e) if format!("{e:?}").contains("last state Jog") => {
-            stepper::driver::estop_until_confirmed(&mut d, stepper::driver::ESTOP_CONFIRM_WITHIN)
-                .expect("the soft reset after a stop that did not come to rest is confirmed");
-            eprintln!(
-                "SEEN: the decelerating stop did not come to rest ({e:?}); the firmware's stepper \
-                 froze in Jog; the soft reset was confirmed"
-            );
-        }
-        Err(e) => panic!("decelerating stop: feed hold + jog cancel, then Idle: {e:?}"),
-    }
+    d.stop()
+        .expect("decelerating stop: feed hold + jog cancel, then Idle");
+    assert_eq!(d.last_status().map(|s| s.state), Some(GrblState::Idle));
+    // The clock before is measured in the firmware's first seconds; after the stream it says
+    // what the stream ran at.
+    let clock_after = sim_clock_rates(&mut [&mut spare], Duration::from_secs(3));
+    eprintln!(
+        "simulated clock {} after the stream",
+        rates_text(&clock_after)
+    );
 }
 
 #[test]
@@ -689,4 +625,68 @@ fn grbl_alarm_is_a_controller_fault_and_locks_the_next_connect() {
     d.connect([&axes[0], &axes[1]])
         .expect("connect with $X allowed");
     assert_eq!(d.last_status().map(|s| s.state), Some(GrblState::Idle));
+}
+
+// GRBL's own homing cycle on the real firmware: grbl-setup writes $22-$27, connect takes the
+// board as it comes out of its reset, `$H` runs, and since grbl-sim reads every switch as
+// pressed (Pn:PXYZRHS) its first cycle's pull-off cannot release one: ALARM:8, named with its
+// meaning, ends it as a controller fault (seen: after about 1 s, with `ok` and the banner after
+// it). The emergency stop is confirmed and the next connect accepts the alarm lock, which `$H`
+// clears. The successful cycle is tested on a scripted line (`stepper::grbl` unit tests).
+#[test]
+fn grbl_homing_on_the_firmware_names_its_alarm() {
+    let Some(exe) = sim_exe("grbl_homing_on_the_firmware_names_its_alarm") else {
+        return;
+    };
+    let _g = sim_lock();
+    let axes = paper_a();
+    let (_sim, t, _spare) = Sim::start(&exe, "grbl-homing");
+    let config = GrblConfig {
+        homing: Some(GrblHoming {
+            slots: [true, true],
+            seek_per_min: 480.0,
+        }),
+        ..GrblConfig::default()
+    };
+    let (mut d, clock) = driver(t, config);
+    let written = d.setup([&axes[0], &axes[1]]).expect("setup");
+    for line in ["$22=1", "$23=3", "$24=48.000", "$25=480.000"] {
+        assert!(
+            written.iter().any(|w| w == line),
+            "{line} not written: {written:?}"
+        );
+    }
+    d.connect([&axes[0], &axes[1]]).expect("connect");
+    d.home(AxisSlot::One, 6400).expect("$H sent");
+    d.home(AxisSlot::Two, 6400).expect("one $H homes both");
+    let started = clock.now();
+    let e = loop {
+        match d.query() {
+            Ok(fb) => assert!(fb.status[0].has(stepper::protocol::AxisStatus::HOMING)),
+            Err(e) => break e,
+        }
+        assert!(
+            (clock.now() - started).as_secs_f64() < 30.0,
+            "no answer to $H"
+        );
+        clock.sleep_until(clock.now() + Duration::from_millis(20));
+    };
+    let text = e.to_string();
+    eprintln!(
+        "homing on grbl-sim: {:.2} s: {text}",
+        (clock.now() - started).as_secs_f64()
+    );
+    assert!(matches!(e, DriverError::Controller(_)), "{e:?}");
+    assert!(
+        text.contains("ALARM:8") && text.contains("pulling off did not release the limit switch"),
+        "{text}"
+    );
+    // After a failed cycle GRBL resets itself (`ok`, then its banner, about half a second
+    // after the alarm on grbl-sim) and a reset byte that arrives meanwhile is lost with the old
+    // state: the soft reset is repeated until confirmed, as the daemon's fault path does.
+    stepper::driver::estop_until_confirmed(&mut d, stepper::driver::ESTOP_CONFIRM_WITHIN)
+        .expect("soft reset confirmed");
+    d.connect([&axes[0], &axes[1]])
+        .expect("connect in the alarm lock, which $H would clear");
+    assert_eq!(d.last_status().map(|s| s.state), Some(GrblState::Alarm));
 }

@@ -5,8 +5,8 @@
 //! served by `platformd sim-controller` in its own process, or a second GRBL board.
 
 use super::{
-    all_real_time, rates_text, refusals_within_bound, sim_clock_rates, sim_exe, sim_lock,
-    simulator_symptom, unparsed_within_bound, yield_firmware_thread,
+    rates_text, refusals_within_bound, sim_clock_rates, sim_exe, sim_lock, unparsed_within_bound,
+    yield_firmware_thread,
 };
 use crate::util::{SimController, files_ending, pty_lock, read_log, temp_dir};
 use format::Topic;
@@ -198,65 +198,20 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
     let o = grbl_setup(&cfg, "a");
     assert!(text(&o).contains("nothing written"), "{}", text(&o));
 
-    // The simulated firmware keeps real time only while it gets the CPU (docs/controllers.md,
-    // "The simulator's clock"): its clock is measured before and after the run. A fault where it
-    // kept real time fails the test; where the machine starved it, the daemon faulting with
-    // exit 3 is what it must do, and the run is said and tried again on a fresh board, at most
-    // three times.
+    // One run, judged in full: its firmware's clock is measured before and after and said.
     let mut board = board;
-    let mut attempt = 0;
-    loop {
-        attempt += 1;
-        let before = sim_clock_rates(&mut [&mut board.slave], Duration::from_secs(3));
-        let started = Instant::now();
-        let o = run(&cfg, &dir, "10");
-        let t = text(&o);
-        if o.status.success() {
-            assert!(t.contains("parked at neutral"), "{t}");
-            eprintln!(
-                "storm 10 s on GRBL A + native B, attempt {attempt}: {:.1} s wall, simulated \
-                 clock {} before\n{t}",
-                started.elapsed().as_secs_f64(),
-                rates_text(&before)
-            );
-            break;
-        }
-        let after = sim_clock_rates(&mut [&mut board.slave], Duration::from_secs(3));
-        let rates = format!(
-            "simulated clock {} before, {} after",
-            rates_text(&before),
-            rates_text(&after)
-        );
-        // A fault of either controller: on a machine that starves the firmware, the native
-        // B (its own paced process) misses its replies too. The simulator's own symptoms are
-        // taken even with the clock at real time before and after (`simulator_symptom`).
-        // Retried and said, never passed silently.
-        let symptom = simulator_symptom(&t);
-        assert!(
-            o.status.code() == Some(3)
-                && t.contains("fault: controller ")
-                && (symptom.is_some() || !(all_real_time(&before) && all_real_time(&after))),
-            "attempt {attempt} ({rates}): {t}"
-        );
-        let why = symptom.unwrap_or("the firmware fell behind real time");
-        if attempt == 3 {
-            // Three faults the simulator caused in a row (a starved firmware, or one of its
-            // named symptoms): the daemon faulted cleanly each time (exit 3, the board's
-            // emergency stop confirmed), which is what it must do; the run itself could not be
-            // judged. Said plainly.
-            eprintln!(
-                "SEEN: three runs ended in a fault the simulator causes (the last: {why}, \
-                 {rates}); the daemon faulted cleanly each time, the run was not judged\n{t}"
-            );
-            return;
-        }
-        eprintln!("attempt {attempt}: {why} ({rates}); trying again\n{t}");
-        drop(board);
-        board = Board::start(&exe, &format!("grbl_daemon_setup_fw{attempt}"));
-        let cfg2 = config(&dir, &board.path, &b.path, false, 10.0);
-        assert_eq!(cfg2, cfg);
-        assert!(grbl_setup(&cfg, "a").status.success());
-    }
+    let before = sim_clock_rates(&mut [&mut board.slave], Duration::from_secs(3));
+    let started = Instant::now();
+    let o = run(&cfg, &dir, "10");
+    let t = text(&o);
+    let after = sim_clock_rates(&mut [&mut board.slave], Duration::from_secs(3));
+    eprintln!(
+        "storm 10 s on GRBL A + native B: {:.1} s wall, simulated clock {} before, {} after\n{t}",
+        started.elapsed().as_secs_f64(),
+        rates_text(&before),
+        rates_text(&after)
+    );
+    assert!(o.status.success() && t.contains("parked at neutral"), "{t}");
     let logs = files_ending(&dir, ".mcap");
     let log = read_log(logs.last().expect("a log"), false);
     let events: Vec<String> = log
@@ -350,9 +305,8 @@ fn status_figures(msgs: &[serde_json::Value]) -> ([AxisFigures; 2], f64, f64) {
 // PLATFORMD_GRBL_RUN_S (default 60) seconds of the `run` phase after the 10 s ramp-in, then
 // SIGTERM: ramp out, park, exit 0. The log says every status report parsed, positions within
 // travel, no `error:` reply, a lag estimate; the following error and lag are printed, and
-// `platformd report` tabulates them. Where the machine did not give both simulated firmwares
-// real time (their clocks measured before and after), a fault of the run is said with the
-// figures instead of failing the test.
+// `platformd report` tabulates them. One run, judged in full; the firmwares' clocks are measured
+// before and after and said.
 #[test]
 fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
     let Some(exe) = sim_exe("two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks") else {
@@ -363,37 +317,19 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(60.0);
-    for attempt in 1..=3 {
-        match two_board_attempt(&exe, run_s) {
-            Ok(()) => return,
-            Err(why) => eprintln!("attempt {attempt}: {why}; trying again on fresh boards"),
-        }
-    }
-    eprintln!(
-        "SEEN: three two-board runs ended in a clean fault (exit 3) of a kind the simulator \
-         causes (above); the run was not judged"
-    );
+    two_board_run(&exe, run_s);
 }
 
-/// One two-board run on fresh boards, judged in full when it parked; `Err` (said, tried again)
-/// where it faulted cleanly because the machine did not give both firmwares real time, or of
-/// one of the simulator's own symptoms ([`simulator_symptom`]).
-fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
+/// One two-board run on fresh boards, judged in full: it must park (exit 0).
+fn two_board_run(exe: &Path, run_s: f64) {
     let dir = temp_dir("grbl_daemon_two");
     let mut a = Board::start(exe, "grbl_daemon_two_a_fw");
     let mut b = Board::start(exe, "grbl_daemon_two_b_fw");
     let cfg = config(&dir, &a.path, &b.path, true, 4.0);
     for which in ["a", "b"] {
-        // A board's simulator sets its side of the pty up as it starts; an open racing it sees
-        // "Settings did not apply correctly" (seen in CI): such an open is tried again.
-        let mut o = grbl_setup(&cfg, which);
-        for _ in 0..3 {
-            if o.status.success() || !text(&o).contains("Settings did not apply correctly") {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(500));
-            o = grbl_setup(&cfg, which);
-        }
+        // build.sh's simulator no longer writes its line's termios (its `enable_kbhit` around
+        // every poll is gone), so an open cannot race it: one try.
+        let o = grbl_setup(&cfg, which);
         assert!(o.status.success(), "grbl-setup {which}: {}", text(&o));
     }
     // The daemon's connect resets both boards, which clears the `%` of the clock probe.
@@ -512,21 +448,6 @@ fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
         .collect::<Vec<_>>()
         .join("\n");
     eprintln!("{section}");
-    if o.status.code() != Some(0) {
-        let starved = !(all_real_time(&clock_before) && all_real_time(&clock_after));
-        let symptom = simulator_symptom(&t);
-        assert!(
-            (starved || symptom.is_some())
-                && o.status.code() == Some(3)
-                && t.contains("fault: controller ")
-                && t.contains("A confirmed, B confirmed"),
-            "the two-board run failed although both firmwares kept real time ({rates}):\n{t}"
-        );
-        return Err(format!(
-            "SEEN: {} ({rates}); the daemon faulted cleanly (exit 3, both stops confirmed)",
-            symptom.unwrap_or("the machine did not give both simulated firmwares real time")
-        ));
-    }
     assert!(signalled && t.contains("parked at neutral"), "{t}");
     for (i, (c, msgs)) in ["a", "b"].iter().zip(&status).enumerate() {
         let last = msgs
@@ -597,5 +518,64 @@ fn two_board_attempt(exe: &Path, run_s: f64) -> Result<(), String> {
         );
         assert!((-15.0..=15.0).contains(&swing_deg), "{}", m.json);
     }
-    Ok(())
+}
+
+// `home = "grbl"` through the daemon on the real firmware: `grbl-setup` writes $22-$27 for the
+// level's and lift's homing speed (8 mm/s: $25=480), the run's setup says how they home, `$H`
+// goes out in the homing phase, and grbl-sim (every switch read as pressed) fails its pull-off:
+// exit 3 naming ALARM:8 by its meaning, every controller's emergency stop confirmed.
+#[test]
+fn daemon_homes_a_grbl_board_with_its_own_cycle_and_names_its_alarm() {
+    let Some(exe) = sim_exe("daemon_homes_a_grbl_board_with_its_own_cycle") else {
+        return;
+    };
+    let _sim = sim_lock();
+    let dir = temp_dir("grbl_daemon_homing");
+    let board = Board::start(&exe, "grbl_daemon_homing_fw");
+    let b = SimController::start(&["--axes", "swing,rotary"]);
+    let cfg = dir.join("platform.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[axes.level]\nhome = \"grbl\"\n[axes.lift]\nhome = \"grbl\"\n[axes.swing]\nhome = \"none\"\n\n\
+             [controllers.a]\ndriver = \"grbl\"\nport = \"{}\"\n\n[controllers.b]\nport = \"{}\"\n",
+            board.path, b.path
+        ),
+    )
+    .expect("write config");
+    let o = grbl_setup(&cfg, "a");
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    for line in ["$22=1", "$23=3", "$24=48.000", "$25=480.000"] {
+        assert!(t.contains(line), "{line} not written: {t}");
+    }
+    let o = platformd()
+        .arg("--profile")
+        .arg(storm())
+        .arg("--config")
+        .arg(&cfg)
+        .args(["--duration-s", "5", "--log-dir"])
+        .arg(&dir)
+        .output()
+        .expect("platformd runs");
+    let t = text(&o);
+    eprintln!("{t}");
+    assert_eq!(o.status.code(), Some(3), "{t}");
+    assert!(
+        t.contains("ALARM:8") && t.contains("pulling off did not release the limit switch"),
+        "{t}"
+    );
+    assert!(t.contains("A confirmed, B confirmed"), "{t}");
+    let logs = files_ending(&dir, ".mcap");
+    let log = read_log(logs.last().expect("a log"), false);
+    let events: Vec<String> = log
+        .topic(Topic::Events)
+        .map(|m| m.json["message"].as_str().unwrap_or_default().to_owned())
+        .collect();
+    assert!(
+        events
+            .iter()
+            .any(|e| e.contains("level by its GRBL board's $H at 8.000 mm/s, to 1.000 mm")),
+        "{events:?}"
+    );
 }

@@ -125,11 +125,7 @@ impl Setup {
             });
         }
         let homing = crate::homing::Homing::derive(&config.homing, &axes);
-        for (c, l) in ControllerId::ALL.into_iter().zip(links.iter_mut()) {
-            if let DriverConfig::Grbl(g) = &mut l.driver {
-                g.homing = homing.grbl_homing(c, &axes);
-            }
-        }
+        give_grbl_homing(&mut links, &homing, &axes);
         Ok(Setup {
             homing,
             config_path,
@@ -157,6 +153,16 @@ impl Setup {
     /// The config's path as messages name it.
     pub fn config_path(&self) -> &Path {
         &self.config_path
+    }
+}
+
+/// Hands each GRBL board its own homing cycle (`$22`-`$27`, `$H`) where `homing` homes one of
+/// its axes with `home = "grbl"`, so that `grbl-setup` writes and connect verifies them.
+fn give_grbl_homing(links: &mut [LinkSetup], homing: &crate::homing::Homing, axes: &PerAxis<Axis>) {
+    for (c, l) in ControllerId::ALL.into_iter().zip(links.iter_mut()) {
+        if let DriverConfig::Grbl(g) = &mut l.driver {
+            g.homing = homing.grbl_homing(c, axes);
+        }
     }
 }
 
