@@ -69,6 +69,31 @@ impl Drop for Board {
     }
 }
 
+/// Controller B as a native virtual controller (`platformd sim-controller`, its own process),
+/// ahead of the daemon and the test at nice -5 as the firmwares are: it stands in for a board,
+/// which the machine's other work cannot starve (seen 2026-12-23 at a load average of 12-20
+/// from other builds: "controller B: controller link fault after 10 failed calls in a row"
+/// with every simulated GRBL clock at 1.00x). Without the right, it runs as it is.
+fn native_b() -> SimController {
+    let b = SimController::start(&["--axes", "swing,rotary"]);
+    // Every thread (nice is per thread on Linux); the controller's runs once the path is out.
+    let tasks = std::fs::read_dir(format!("/proc/{}/task", b.child.id()))
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect::<Vec<_>>()
+        })
+        .unwrap_or_default();
+    for tid in tasks {
+        let _ = Command::new("renice")
+            .args(["-n", "-5", "-p", &tid])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status();
+    }
+    b
+}
+
 /// Gives the pty the settings the daemon's open makes (serialport: `CREAD | CLOCAL`, raw, then
 /// no parity, no flow control, 8 data bits, 1 stop bit, 115200 baud), before the firmware
 /// starts.
@@ -176,7 +201,7 @@ fn daemon_refuses_an_unset_board_with_fix_lines_then_grbl_setup_and_a_run_park()
     let _sim = sim_lock();
     let dir = temp_dir("grbl_daemon_setup");
     let board = Board::start(&exe, "grbl_daemon_setup_fw");
-    let b = SimController::start(&["--axes", "swing,rotary"]);
+    let b = native_b();
     let cfg = config(&dir, &board.path, &b.path, false, 10.0);
     let settings = port_settings(&board.path);
 
@@ -239,7 +264,7 @@ fn daemon_on_grbl_faults_when_the_firmware_dies_or_alarms() {
     for (case, kill) in [("killed", true), ("alarm", false)] {
         let dir = temp_dir(&format!("grbl_daemon_{case}"));
         let mut board = Board::start(&exe, &format!("grbl_daemon_{case}_fw"));
-        let b = SimController::start(&["--axes", "swing,rotary"]);
+        let b = native_b();
         let cfg = config(&dir, &board.path, &b.path, false, 10.0);
         let o = grbl_setup(&cfg, "a");
         assert!(o.status.success(), "{}", text(&o));
@@ -532,7 +557,7 @@ fn daemon_homes_a_grbl_board_with_its_own_cycle_and_names_its_alarm() {
     let _sim = sim_lock();
     let dir = temp_dir("grbl_daemon_homing");
     let board = Board::start(&exe, "grbl_daemon_homing_fw");
-    let b = SimController::start(&["--axes", "swing,rotary"]);
+    let b = native_b();
     let cfg = dir.join("platform.toml");
     std::fs::write(
         &cfg,
