@@ -193,8 +193,10 @@ fn an_axis_configured_not_to_home_holds_while_the_others_home() {
     audit_logs_in(&dir);
 }
 
+// A GRBL board homes with its own cycle (`home = "grbl"`), never with HM: the default
+// "lower-switch" on its axes is refused at setup (exit 2) naming the key and the ways out.
 #[test]
-fn a_grbl_controller_cannot_home_and_is_refused_at_setup() {
+fn a_grbl_controller_homed_with_hm_is_refused_at_setup() {
     let dir = temp_dir("homing_grbl");
     let cfg = write_config(
         &dir,
@@ -217,7 +219,8 @@ fn a_grbl_controller_cannot_home_and_is_refused_at_setup() {
     assert_eq!(out.status.code(), Some(2), "{stdout}\n{stderr}");
     assert!(
         stderr.contains("axes.level.home")
-            && stderr.contains("GRBL driver, which does not home")
+            && stderr.contains("GRBL board does not speak")
+            && stderr.contains("axes.level.home = \"grbl\"")
             && stderr.contains("--no-home"),
         "{stderr}"
     );
@@ -227,6 +230,30 @@ fn a_grbl_controller_cannot_home_and_is_refused_at_setup() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(!stderr.contains("home"), "{stderr}");
     assert!(stderr.contains("does not exist"), "{stderr}");
+    assert!(files_ending(&dir, ".mcap").is_empty());
+    // GRBL's cycle on one of the board's two axes with switches, or on a native controller:
+    // refused too, naming the key.
+    for (text, key) in [
+        (
+            "[axes.level]\nhome = \"grbl\"\n[controllers.a]\ndriver = \"grbl\"\nport = \"/dev/null-platformd-none\"\n",
+            "axes.lift.home",
+        ),
+        ("[axes.swing]\nhome = \"grbl\"\n", "axes.swing.home"),
+    ] {
+        let cfg = write_config(&dir, text);
+        let out = Command::new(platformd_bin())
+            .arg("--profile")
+            .arg(workspace_root().join("configs/calm.toml"))
+            .arg("--config")
+            .arg(&cfg)
+            .args(["--duration-s", "1", "--log-dir"])
+            .arg(&dir)
+            .output()
+            .expect("platformd runs");
+        let (stdout, stderr) = texts(&out);
+        assert_eq!(out.status.code(), Some(2), "{stdout}\n{stderr}");
+        assert!(stderr.contains(key), "{key}: {stderr}");
+    }
     assert!(files_ending(&dir, ".mcap").is_empty());
 }
 
