@@ -127,6 +127,7 @@ impl Setup {
             });
         }
         let homing = crate::homing::Homing::derive(&config.homing, &axes);
+        give_grbl_homing(&mut links, &homing, &axes);
         Ok(Setup {
             homing,
             config_path,
@@ -141,9 +142,30 @@ impl Setup {
         })
     }
 
+    /// No axis homed (`--no-home`): neither by `HM` nor by a GRBL board's own cycle, whose
+    /// settings are then not expected either.
+    pub fn without_homing(&mut self) {
+        self.homing = crate::homing::Homing::none();
+        for l in self.links.0.iter_mut() {
+            if let DriverConfig::Grbl(g) = &mut l.driver {
+                g.homing = None;
+            }
+        }
+    }
+
     /// The config's path as messages name it.
     pub fn config_path(&self) -> &Path {
         &self.config_path
+    }
+}
+
+/// Hands each GRBL board its own homing cycle (`$22`-`$27`, `$H`) where `homing` homes one of
+/// its axes with `home = "grbl"`, so that `grbl-setup` writes and connect verifies them.
+fn give_grbl_homing(links: &mut [LinkSetup], homing: &crate::homing::Homing, axes: &PerAxis<Axis>) {
+    for (c, l) in ControllerId::ALL.into_iter().zip(links.iter_mut()) {
+        if let DriverConfig::Grbl(g) = &mut l.driver {
+            g.homing = homing.grbl_homing(c, axes);
+        }
     }
 }
 
