@@ -15,7 +15,9 @@
 //!
 //! - *average amplitude* ([`crate::amplitude::half_heights`], the paper's definition for Figs.
 //!   6-9) of the computed motion about its mean and of the measured one about its mean, and the
-//!   relative error (measured - computed) / computed, the paper's "< 0.47 %". The measured
+//!   relative error (measured - computed) / computed, the paper's "< 0.47 %". The waves are
+//!   paired ([`amplitudes`]): the measured crest and trough are taken within each computed
+//!   wave's window shifted by the lag, so both averages are over the same waves. The measured
 //!   series first passes a zero-phase low-pass where its spectrum sinks into its noise floor
 //!   ([`signal::noise_cutoff_hz`]), never below [`LOW_PASS_FACTOR`] times the computed motion's
 //!   band edge (the frequency under which it holds 99.9 % of its variance): the sensor's noise
@@ -41,7 +43,6 @@ pub mod hysteresis;
 pub mod section;
 pub mod signal;
 
-use crate::amplitude::half_heights;
 use crate::availability::SegmentSpan;
 use crate::run_log::RunLog;
 use format::Phase;
@@ -206,6 +207,7 @@ pub fn compare(axis: AxisId, series: Series<'_>, measured: &Interpolant) -> DofF
     // A still series has no lag and no spectrum (only rounding left after its mean).
     let moving = !still(x) && !still(&y);
     let still_series = || too_short("series that move (one is still)", 0, 1);
+    let found_lag = moving.then(|| lag(x, &y, t, rate, measured));
     DofFidelity {
         axis,
         ticks: n,
@@ -214,12 +216,9 @@ pub fn compare(axis: AxisId, series: Series<'_>, measured: &Interpolant) -> DofF
             &y,
             rate,
             (0.5 / measured.median_spacing_s()).min(rate / 2.0),
+            found_lag.as_ref().map_or(0.0, |l| l.lag_s),
         ),
-        lag: if moving {
-            Ok(lag(x, &y, t, rate, measured))
-        } else {
-            Err(still_series())
-        },
+        lag: found_lag.ok_or_else(still_series),
         transfer: if moving {
             Ok(signal::cross_spectrum(x, &y, rate, segment))
         } else {
@@ -246,8 +245,20 @@ pub fn welch_segment(n: usize) -> usize {
 }
 
 /// The average amplitudes of computed `x` and measured `y` (one grid of `rate` Hz; the sensor
-/// carries information up to `top_hz`, its Nyquist frequency).
-pub fn amplitudes(x: &[f64], y: &[f64], rate: f64, top_hz: f64) -> Result<Amplitudes, TooShort> {
+/// carries information up to `top_hz`, its Nyquist frequency; `y` trails `x` by `lag_s`).
+///
+/// The waves are paired: each wave of the computed series (between its zero up-crossings, about
+/// its mean) is matched with the measured series over the same window shifted by the lag, and
+/// both half crest-to-trough heights are taken there. Counting the measured series' own
+/// up-crossings instead lets one small wave near zero appear in one series and not the other
+/// (noise, backlash), and a single wave more or less moves a ten-minute average by a percent.
+pub fn amplitudes(
+    x: &[f64],
+    y: &[f64],
+    rate: f64,
+    top_hz: f64,
+    lag_s: f64,
+) -> Result<Amplitudes, TooShort> {
     let about_mean = |v: &[f64]| {
         let m = signal::mean(v);
         v.iter().map(|a| a - m).collect::<Vec<f64>>()
@@ -256,8 +267,28 @@ pub fn amplitudes(x: &[f64], y: &[f64], rate: f64, top_hz: f64) -> Result<Amplit
     let min_hz = LOW_PASS_FACTOR * signal::band_edge_hz(&xc, rate, BAND_EDGE_FRACTION);
     let cutoff_hz = signal::noise_cutoff_hz(y, rate, top_hz, min_hz);
     let yc = about_mean(&signal::low_pass(&about_mean(y), rate, cutoff_hz));
-    let (hx, hy) = (half_heights(&xc), half_heights(&yc));
-    let waves = hx.len().min(hy.len());
+    let shift = (lag_s * rate).round() as isize;
+    let ups: Vec<usize> = (1..xc.len())
+        .filter(|&i| xc[i - 1] < 0.0 && xc[i] >= 0.0)
+        .collect();
+    let half = |v: &[f64]| {
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &a| {
+                (l.min(a), h.max(a))
+            });
+        (hi - lo) / 2.0
+    };
+    let (mut hx, mut hy) = (Vec::new(), Vec::new());
+    for w in ups.windows(2) {
+        let (a, b) = (w[0] as isize + shift, w[1] as isize + shift);
+        if a < 0 || b as usize > yc.len() {
+            continue;
+        }
+        hx.push(half(&xc[w[0]..w[1]]));
+        hy.push(half(&yc[a as usize..b as usize]));
+    }
+    let waves = hx.len();
     if waves < MIN_WAVES {
         return Err(too_short("complete waves", waves, MIN_WAVES));
     }
@@ -268,7 +299,7 @@ pub fn amplitudes(x: &[f64], y: &[f64], rate: f64, top_hz: f64) -> Result<Amplit
     Ok(Amplitudes {
         computed,
         measured: signal::mean(&hy),
-        waves: (hx.len(), hy.len()),
+        waves: (ups.len().saturating_sub(1), waves),
         cutoff_hz,
     })
 }

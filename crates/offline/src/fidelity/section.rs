@@ -71,7 +71,7 @@ pub fn write(log: &RunLog, rate_hz: f64, out: &Path) -> Result<String> {
     );
     let _ = writeln!(md, "|{}", "---|".repeat(15));
     let mut csv = String::from(
-        "segment,label,axis,ticks,computed_avg_amp,measured_avg_amp,error_pct,waves_computed,waves_measured,lag_s,correlation,rms_after_lag,offset,loop_width,loop_delay_s,loop_residual_rms,backlash_shows\n",
+        "segment,label,axis,ticks,computed_avg_amp,measured_avg_amp,error_pct,waves_computed,waves_paired,lag_s,correlation,rms_after_lag,offset,loop_width,loop_delay_s,loop_residual_rms,backlash_shows\n",
     );
     for (k, seg) in segments.iter().enumerate() {
         for d in &seg.dofs {
