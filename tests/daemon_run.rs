@@ -712,7 +712,11 @@ fn a_pipelined_exchange_runs_parks_and_ends_faults_as_before() {
     let dir = temp_dir("daemon_pipeline");
     let plain = dir.join("plain.toml");
     let piped = dir.join("pipeline.toml");
-    std::fs::write(&plain, "ramp_s = 1.0\n[link]\nfault_after = 25\n").expect("config");
+    std::fs::write(
+        &plain,
+        "ramp_s = 1.0\n[link]\nfault_after = 25\npipeline = false\n",
+    )
+    .expect("config");
     std::fs::write(
         &piped,
         "ramp_s = 1.0\n[link]\nfault_after = 25\npipeline = true\n",
@@ -786,7 +790,7 @@ fn a_pipelined_exchange_runs_parks_and_ends_faults_as_before() {
     }
     // The fault runs keep the default fault_after (3 ticks), as a lab's config would.
     let (plain, piped) = (dir.join("plain-fast.toml"), dir.join("pipeline-fast.toml"));
-    std::fs::write(&plain, "[link]\n").expect("config");
+    std::fs::write(&plain, "[link]\npipeline = false\n").expect("config");
     std::fs::write(&piped, "[link]\npipeline = true\n").expect("config");
     for fault in ["a:stall@2", "b:drop@2"] {
         let ended = |config: &Path, name: &str| {

@@ -135,8 +135,14 @@ fn three_segment_campaign_one_log_within_limits() {
     let platform = plan::platform::Platform::builtin();
     let dt = 0.02;
     let names = format::axes::AxisId::ALL.map(|a| a.name());
-    let commands: Vec<&serde_json::Value> =
-        log.topic(Topic::PlatformCommand).map(|m| &m.json).collect();
+    // The daemon's commands: while homing (a campaign homes first) the command holds where
+    // the axes were at connect and the controllers move on their own.
+    let commands: Vec<&serde_json::Value> = log
+        .topic(Topic::PlatformCommand)
+        .zip(log.topic(Topic::PlatformTarget))
+        .filter(|(_, t)| t.json["phase"] != "homing")
+        .map(|(m, _)| &m.json)
+        .collect();
     assert!(commands.len() > 900, "{} ticks", commands.len());
     for (i, name) in names.iter().enumerate() {
         let a = &platform.axes[i];

@@ -139,14 +139,16 @@ fn resuming_after_a_gap_starts_from_rest_within_the_acceleration_limit() {
     }
     let mut moving = 0;
     for gap in 0..5 {
+        let before = *runner.record();
         clock.advance(Duration::from_millis(2000 + 130 * gap));
         runner.step().expect("tick after the gap");
         let r = *runner.record();
         assert!(r.skipped_before >= 99, "{}", r.skipped_before);
         for a in AxisId::ALL {
             let ax = r.axes[a.index()];
-            // The ack of this tick's frame reports where the controller rested.
-            let d = ax.command_usteps - ax.feedback_usteps;
+            // The controller rested at the last command before the gap (with the pipelined
+            // exchange this tick's feedback is the ack of that frame, sent while it moved).
+            let d = ax.command_usteps - before.axes[a.index()].command_usteps;
             let lim = limits[a.index()].max_usteps_per_tick2;
             assert!(
                 d.abs() <= lim,

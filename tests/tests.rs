@@ -19,6 +19,7 @@ mod papercuts;
 mod realtime;
 mod rig;
 mod safety;
+mod safety_holes;
 mod stepper_loopback;
 mod synth;
 mod terminal;

@@ -138,8 +138,8 @@ pub struct AxisAudit {
 /// the first tick after a gap (`/tick` `skipped_before > 0`: the controllers rested during the
 /// gap, so the step counts from rest). Homing is not judged: the controller runs to its switch
 /// on its own at the homing speed (`HM`, checked against the axis's limit at setup; the daemon
-/// commands nothing, and the record's command is the reported position, sampled at the
-/// exchanges' wall times), and the check restarts from rest after it. Records lost from the logger's queue (a gap in `/tick` `tick` not explained by
+/// commands nothing, the record's command holds where the axis was at connect, and the motion
+/// is in the feedback), and the check restarts from rest at the last homing feedback after it. Records lost from the logger's queue (a gap in `/tick` `tick` not explained by
 /// skipped ticks) restart the check from the next pair. The limits come from the platform
 /// config stored in the log itself. Panics (fails the test) on any violation; returns the worst
 /// ratios per axis and appends them to `CARGO_TARGET_TMPDIR/limits-audit.tsv` (one line per
@@ -166,6 +166,7 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
     let cmds: Vec<&LogMessage> = log.topic(format::Topic::PlatformCommand).collect();
     let targets: Vec<&LogMessage> = log.topic(format::Topic::PlatformTarget).collect();
     let ticks: Vec<&LogMessage> = log.topic(format::Topic::Tick).collect();
+    let fbs: Vec<&LogMessage> = log.topic(format::Topic::PlatformFeedback).collect();
     let n = cmds.len().min(targets.len()).min(ticks.len());
     let mut out: [AxisAudit; 4] = Default::default();
     for a in AxisId::ALL {
@@ -192,8 +193,11 @@ pub fn audit_contents(log: &LogContents, name: &str) -> [AxisAudit; 4] {
             // which a loaded machine spreads (seen: 304 microsteps between two samples at
             // 256 a tick); and the tick homing ends on, the counter jumps to the switch. So
             // homing is not judged here; the daemon commands nothing then.
+            // The command holds at rest there (where the axis was at connect), and
+            // move-to-start starts at rest from the homed counter, the last homing feedback.
             if phase == "homing" {
-                prev = Some((pos, Some(0)));
+                let fb = fbs.get(k).and_then(|m| m.json[a.name()]["usteps"].as_i64());
+                prev = fb.map(|p| (p, Some(0)));
                 continue;
             }
             let at = format!("{name} tick {tick} ({phase})");

@@ -204,7 +204,16 @@ mod tests {
         assert_eq!(rotary.microstep_division.get(), 125);
         assert_eq!(c.link.fault_after, 100);
         assert!(c.link.pipeline);
-        assert!(!Config::builtin().link.pipeline);
+        assert!(
+            Config::builtin().link.pipeline,
+            "pipelined by default (issue 25)"
+        );
+        assert!(
+            !parse("[link]\npipeline = false\n")
+                .expect("ok")
+                .link
+                .pipeline
+        );
         let e = parse("[link]\npipeline = 1\n")
             .expect_err("not a boolean")
             .to_string();

@@ -286,6 +286,50 @@ pub fn controllers_line(paths: &PerController<String>, kinds: PerController<Driv
     )
 }
 
+/// The start block's exchange line per native controller: its wire time and answer
+/// allowance, how long the answer has before it is retransmitted (the next tick when
+/// pipelined, else one attempt's reply timeout) and the margin that leaves; a GRBL controller
+/// streams and is never waited for within a tick.
+pub fn exchange_lines(
+    links: &PerController<crate::setup::LinkSetup>,
+    period: Duration,
+    kinds: PerController<DriverKind>,
+) -> String {
+    use std::fmt::Write;
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let mut s = String::new();
+    for (c, l) in links.iter() {
+        if kinds[c] != DriverKind::Native {
+            let _ = writeln!(
+                s,
+                "  exchange {}   streamed ({}): no answer waited for within a tick",
+                c.key(),
+                kinds[c].name()
+            );
+            continue;
+        }
+        let how = if l.pipeline {
+            "pipelined: read at the next tick"
+        } else {
+            "read in its own tick"
+        };
+        let _ = writeln!(
+            s,
+            "  exchange {}   {:.2} ms wire at {} baud + {:.2} ms answer; {how}, within {:.2} ms \
+             (margin {:.2} ms), then {} retransmission(s) of {:.2} ms",
+            c.key(),
+            ms(l.wire_time),
+            l.baud,
+            ms(l.answer_allowance),
+            ms(l.first_answer_within(period)),
+            ms(l.margin(period)),
+            l.link.retries,
+            ms(l.link.reply_timeout)
+        );
+    }
+    s
+}
+
 fn run(rx: Receiver<Item>, shared: Arc<Shared>, opts: ConsoleOptions, tty: bool) {
     let quiet = opts.verbosity == Verbosity::Quiet;
     let interval = Duration::try_from_secs_f64(opts.status_interval_s)
@@ -294,6 +338,7 @@ fn run(rx: Receiver<Item>, shared: Arc<Shared>, opts: ConsoleOptions, tty: bool)
     let period = if tty { TTY_REFRESH } else { interval };
     let mut next = Instant::now() + period;
     let mut err = std::io::stderr();
+    let summary_on_stderr_too = stdout_is_stderr();
     // Terminal: whether a status line is on screen (cleared before any other output).
     let mut drawn = false;
     let line = |shared: &Shared| {
@@ -330,6 +375,11 @@ fn run(rx: Receiver<Item>, shared: Arc<Shared>, opts: ConsoleOptions, tty: bool)
                 ));
                 next = Instant::now() + period;
             }
+            // The summary has its own stream, stdout; where that is stderr's file too (one
+            // terminal, one journal stream) it would show twice.
+            Some(Item::Event(_, message))
+                if summary_on_stderr_too
+                    && message.starts_with(crate::telemetry::SUMMARY_FIRST) => {}
             Some(Item::Event(level, message)) if opts.verbosity.shows(level) => {
                 out.push_str(&format!("{}: {message}\n", level.name()));
             }
@@ -358,6 +408,21 @@ fn run(rx: Receiver<Item>, shared: Arc<Shared>, opts: ConsoleOptions, tty: bool)
         }
     }
     end(&mut err, &shared, drawn, quiet);
+}
+
+/// Whether standard output and standard error are one open file (the same terminal, pipe or
+/// journal socket): then what goes to stdout (the run's summary) is already on stderr's screen.
+fn stdout_is_stderr() -> bool {
+    use std::os::fd::AsFd;
+    use std::os::unix::fs::MetadataExt;
+    let meta = |fd: std::os::fd::BorrowedFd<'_>| {
+        fd.try_clone_to_owned()
+            .ok()
+            .and_then(|fd| std::fs::File::from(fd).metadata().ok())
+            .map(|m| (m.dev(), m.ino(), m.rdev()))
+    };
+    let out = meta(std::io::stdout().as_fd());
+    out.is_some() && out == meta(std::io::stderr().as_fd())
 }
 
 /// `s` cut to fit a terminal `COLUMNS` wide (one column kept free).

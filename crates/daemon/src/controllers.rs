@@ -63,18 +63,20 @@ pub struct LinkSettings {
     pub retries: u32,
     /// Failed ticks in a row that make a link fault.
     pub fault_after: u32,
-    /// `link.pipeline`: native controllers' answers are read at the next tick (off by default;
-    /// [`stepper::driver::NativeDriver::pipelined`]).
+    /// `link.pipeline`: native controllers' answers are read at the next tick (on by default:
+    /// an answer then has the whole tick to arrive, not one attempt's share of it, so a paced
+    /// line at the default 115200 baud and 2 ms answer does not retransmit on a loaded machine;
+    /// the feedback is one tick older; [`stepper::driver::NativeDriver::pipelined`]).
     pub pipeline: bool,
 }
 
 impl Default for LinkSettings {
-    /// 2 retries, a fault after 3 failed ticks in a row, answers read in their own tick.
+    /// 2 retries, a fault after 3 failed ticks in a row, answers read at the next tick.
     fn default() -> Self {
         LinkSettings {
             retries: 2,
             fault_after: 3,
-            pipeline: false,
+            pipeline: true,
         }
     }
 }

@@ -20,20 +20,35 @@ pub struct LinkFault {
     pub error: DriverError,
 }
 
-/// How each controller took a stop: confirmed, or the error of the last attempt.
+/// How each controller took a stop: confirmed, or the error of the last attempt; and for each
+/// controller whose stop was not confirmed, how the emergency stop that followed it went.
 #[derive(Debug)]
 pub struct StopReport {
     /// Per controller: Ok when the controller confirmed.
     pub results: PerController<Result<(), DriverError>>,
+    /// Per controller: None when its stop was confirmed (or it was an emergency stop already);
+    /// else the emergency stop sent instead, repeated until confirmed or
+    /// [`stepper::driver::ESTOP_CONFIRM_WITHIN`] had passed: Ok when it was confirmed.
+    pub fallback: PerController<Option<Result<(), DriverError>>>,
 }
 
 impl StopReport {
-    /// Whether every controller confirmed.
+    /// Whether every controller confirmed the stop it was sent first.
     pub fn all_confirmed(&self) -> bool {
         self.results.iter().all(|(_, r)| r.is_ok())
     }
 
-    /// `A confirmed, B not confirmed (no valid reply ...)`.
+    /// Whether every controller ended confirmed stopped: its stop, or the emergency stop that
+    /// followed an unconfirmed one.
+    pub fn all_stopped(&self) -> bool {
+        self.results
+            .iter()
+            .zip(self.fallback.iter())
+            .all(|((_, r), (_, f))| r.is_ok() || matches!(f, Some(Ok(()))))
+    }
+
+    /// `A confirmed, B not confirmed (no valid reply ...)`, and for a controller whose stop was
+    /// not confirmed, `; emergency stop of B: confirmed` (or `NOT confirmed (...)`).
     pub fn describe(&self) -> String {
         let parts: Vec<String> = self
             .results
@@ -43,7 +58,20 @@ impl StopReport {
                 Err(e) => format!("{} NOT confirmed ({e})", c.name()),
             })
             .collect();
-        parts.join(", ")
+        let mut text = parts.join(", ");
+        for (c, f) in self.fallback.iter() {
+            match f {
+                None => {}
+                Some(Ok(())) => {
+                    text.push_str(&format!("; emergency stop of {}: confirmed", c.name()))
+                }
+                Some(Err(e)) => text.push_str(&format!(
+                    "; emergency stop of {}: NOT confirmed ({e})",
+                    c.name()
+                )),
+            }
+        }
+        text
     }
 }
 
@@ -160,21 +188,37 @@ impl<D: Driver> Links<D> {
         Ok(replies)
     }
 
-    /// Decelerating stop, then the drivers disabled, on both controllers.
+    /// Decelerating stop, then the drivers disabled, on both controllers; a controller that
+    /// confirms neither is sent the emergency stop until it confirms
+    /// ([`Links::estop_unconfirmed`]).
     pub fn stop_and_disable(&mut self) -> StopReport {
-        StopReport {
-            results: PerController::from_fn(|c| {
-                let d = &mut self.drivers[c];
-                d.stop().and_then(|()| d.disable())
-            }),
-        }
+        let results = PerController::from_fn(|c| {
+            let d = &mut self.drivers[c];
+            d.stop().and_then(|()| d.disable())
+        });
+        self.estop_unconfirmed(results)
     }
 
-    /// Decelerating stop on both controllers; the drivers stay enabled (holding).
+    /// Decelerating stop on both controllers; the drivers stay enabled (holding). A controller
+    /// that does not confirm is sent the emergency stop until it confirms
+    /// ([`Links::estop_unconfirmed`]).
     pub fn stop(&mut self) -> StopReport {
-        StopReport {
-            results: PerController::from_fn(|c| self.drivers[c].stop()),
-        }
+        let results = PerController::from_fn(|c| self.drivers[c].stop());
+        self.estop_unconfirmed(results)
+    }
+
+    /// Every stop ends confirmed or said not to be: each controller whose stop in `results`
+    /// was not confirmed is sent the emergency stop, repeated until confirmed or
+    /// [`stepper::driver::ESTOP_CONFIRM_WITHIN`] has passed, as on a fault (a controller that
+    /// did not confirm a decelerating stop may still be moving, or holding a feed, with its
+    /// drivers on).
+    fn estop_unconfirmed(&mut self, results: PerController<Result<(), DriverError>>) -> StopReport {
+        let fallback = PerController::from_fn(|c| {
+            results[c].as_ref().err().map(|_| {
+                estop_until_confirmed(&mut self.drivers[c], stepper::driver::ESTOP_CONFIRM_WITHIN)
+            })
+        });
+        StopReport { results, fallback }
     }
 
     /// Emergency stop on both controllers, each repeated until confirmed or `within` has passed
@@ -184,6 +228,7 @@ impl<D: Driver> Links<D> {
             results: PerController::from_fn(|c| {
                 estop_until_confirmed(&mut self.drivers[c], within)
             }),
+            fallback: PerController([None, None]),
         }
     }
 

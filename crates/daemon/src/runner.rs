@@ -40,7 +40,6 @@ use crate::setup::Setup;
 use crate::telemetry::{Summary, Telemetry};
 use format::Level;
 use format::axes::{AxisId, PerAxis, PerController};
-use plan::input::InputError;
 use plan::program::{Program, ProgramChange};
 use plan::run_plan::RunPlan;
 use std::sync::Arc;
@@ -50,7 +49,9 @@ use stepper::clock::Clock;
 use stepper::driver::{Driver, ESTOP_CONFIRM_WITHIN, TickReply};
 use stepper::protocol::AxisStatus;
 
+mod reload;
 mod start;
+pub use reload::ReloadError;
 pub(crate) use start::run_info;
 pub use start::{ConnectError, Outcome, Peers, check_options, open_drivers, run};
 
@@ -91,17 +92,6 @@ pub enum RunFault {
         /// Where the axes ended.
         off: String,
     },
-}
-
-/// Why a SIGHUP's re-read of the profile gave no plan (the run goes on unchanged).
-#[derive(Debug, thiserror::Error)]
-pub enum ReloadError {
-    /// The file does not load or plan (located).
-    #[error("{0}")]
-    Input(InputError),
-    /// The re-read's thread ended without an answer.
-    #[error("the re-read stopped without an answer")]
-    Stopped,
 }
 
 /// Why the loop stopped before parking.
@@ -221,10 +211,7 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             rec.command_position = rec.feedback_position;
         }
         let origin = clock.now();
-        let mut life = Lifecycle::new(setup.ramp_s, duration_s);
-        if setup.homing.any() {
-            life = life.homing_first(setup.homing.timeout.as_secs_f64());
-        }
+        let life = life_of(&setup, duration_s);
         let path = plan.profile.path.clone();
         Ok(Runner {
             program: Program::single(plan, path, setup.period, setup.ramp_s),
@@ -256,10 +243,11 @@ impl<C: Clock, D: Driver> Runner<C, D> {
 
     /// Plays `program` (a campaign) instead of the profile given to [`Runner::connect`]: the
     /// run's duration becomes the campaign's, its last segment ramping out over `ramp_s` after
-    /// its end. Call before the first step.
+    /// its end; homing comes first as for a profile (the same counters need the same check).
+    /// Call before the first step.
     pub fn set_program(&mut self, program: Program) {
         if let Some(d) = program.duration_s() {
-            self.life = Lifecycle::new(self.setup.ramp_s, Some((d - self.setup.ramp_s).max(0.0)));
+            self.life = life_of(&self.setup, Some((d - self.setup.ramp_s).max(0.0)));
         }
         self.program = program;
     }
@@ -411,80 +399,6 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         Ok(())
     }
 
-    /// SIGHUP: re-reads and re-plans the current segment's profile on a thread of its own
-    /// (planning takes longer than a tick). One at a time: a SIGHUP during a re-read is taken
-    /// by it.
-    fn start_reload(&mut self, deadline: Duration) {
-        if self.io.reload.is_some() {
-            self.io.event(
-                deadline,
-                Level::Info,
-                "SIGHUP received: a re-read is already under way".into(),
-            );
-            return;
-        }
-        let source = self.program.segments()[self.program.index()].source.clone();
-        let platform = self.program.plan().platform.clone();
-        let (tx, rx) = std::sync::mpsc::sync_channel(1);
-        let spawned = std::thread::Builder::new()
-            .name("platformd-reload".into())
-            .spawn(move || {
-                let plan = source
-                    .load()
-                    .and_then(|p| RunPlan::new(p, platform))
-                    .map_err(ReloadError::Input);
-                let _ = tx.send(plan);
-            });
-        match spawned {
-            Ok(_) => {
-                self.io.reload = Some(rx);
-                self.io.event(
-                    deadline,
-                    Level::Info,
-                    format!(
-                        "SIGHUP received: re-reading {}",
-                        self.program.segments()[self.program.index()]
-                            .source
-                            .path()
-                            .display()
-                    ),
-                );
-            }
-            Err(e) => self.io.event(
-                deadline,
-                Level::Warning,
-                format!("SIGHUP received: cannot start the re-read: {e}"),
-            ),
-        }
-    }
-
-    /// A finished re-read: a valid plan cross-fades in; a bad file is reported and ignored.
-    fn take_reload(&mut self, deadline: Duration) {
-        let Some(rx) = &self.io.reload else { return };
-        let result = match rx.try_recv() {
-            Ok(r) => r,
-            Err(std::sync::mpsc::TryRecvError::Empty) => return,
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => Err(ReloadError::Stopped),
-        };
-        self.io.reload = None;
-        match result {
-            Ok(plan) => {
-                let name = plan.profile.name.clone();
-                self.program.replace_current(plan);
-                self.io.event(
-                    deadline,
-                    Level::Info,
-                    format!("reload: profile {name} planned; cross-fading to it"),
-                );
-            }
-            Err(e) => self.io.event(
-                deadline,
-                Level::Warning,
-                format!("reload refused, the run goes on unchanged: {e}"),
-            ),
-        }
-    }
-
     /// One tick; Ok(false) when the run has ended (parked).
     fn tick(&mut self, n: u64, deadline: Duration, skipped: u64) -> Result<bool, Abort> {
         self.poll_signals(deadline)?;
@@ -536,8 +450,11 @@ impl<C: Clock, D: Driver> Runner<C, D> {
     }
 
     /// The homing phase's tick: `HM` to every homed axis on the first, then the positions of
-    /// both controllers (no move is commanded: the controllers run to their switches). Target
-    /// and command in the record are the reported positions. Ends in move-to-start once every
+    /// both controllers (no move is commanded: the controllers run to their switches). The
+    /// record's feedback carries the homing motion; its target and command hold where the axes
+    /// were at connect, at rest, since the daemon commands nothing (a log reader's audit of the
+    /// commands would otherwise read the controller's own motion, sampled at the exchanges'
+    /// wall times, as commanded speeds and accelerations). Ends in move-to-start once every
     /// homed axis reports `HOMED` with its counter at `travel_min`; a timeout, a wrong home
     /// position or a switch on the way is a fault.
     fn home_tick(&mut self, deadline: Duration) -> Result<(), Abort> {
@@ -549,21 +466,27 @@ impl<C: Clock, D: Driver> Runner<C, D> {
         let elapsed_s = deadline.saturating_sub(started).as_secs_f64();
         let replies = self.links.poll()?;
         self.take_homing_replies(&replies, deadline, elapsed_s)?;
-        // The daemon commands nothing while the controllers home: the planners rest where the
-        // axes are, so move-to-start starts from the homed positions at rest.
+        // The planners rest where the axes are, so move-to-start starts from the homed
+        // positions at rest.
         let positions = PerAxis::from_fn(|a| self.tel.record.axes[a.index()].feedback_usteps);
         self.planners.restart_at_rest(&positions);
+        let held = PerAxis::from_fn(|a| {
+            let usteps = self.tel.record.axes[a.index()].command_usteps;
+            stepper::planner::PlannerOutput {
+                position_usteps: usteps,
+                usteps_this_tick: 0,
+                step_rate_usteps_per_s: 0,
+                on_target: true,
+                limits: stepper::planner::LimitFlags::default(),
+            }
+        });
         let axes = &self.setup.axes;
         let targets = PerAxis::from_fn(|a| plan::sample::Target {
-            position: axes[a].from_usteps(positions[a]),
+            position: axes[a].from_usteps(held[a].position_usteps),
             velocity: 0.0,
         });
-        self.tel.axes(
-            &targets,
-            self.planners.last(),
-            |a, u| axes[a].from_usteps(u),
-            false,
-        );
+        self.tel
+            .axes(&targets, &held, |a, u| axes[a].from_usteps(u), false);
         self.homing_transition(deadline, elapsed_s)
     }
 
@@ -928,6 +851,11 @@ impl<C: Clock, D: Driver> Runner<C, D> {
             Ok(()) => {
                 self.io.notifier.stopping("parked at neutral, stopping");
                 let report = self.links.stop_and_disable();
+                if !report.all_confirmed() {
+                    self.io
+                        .notifier
+                        .stopping("stop not confirmed: emergency stop");
+                }
                 match self.io.log_fault.take() {
                     Some(error) => Ending::LogFault {
                         error,
@@ -980,6 +908,17 @@ impl<C: Clock, D: Driver> Runner<C, D> {
                 }
             }
         }
+    }
+}
+
+/// The lifecycle of a run of `setup` whose run phase lasts `duration_s`: homing first where
+/// `setup.homing` homes an axis (profile and campaign runs alike), then move-to-start.
+fn life_of(setup: &Setup, duration_s: Option<f64>) -> Lifecycle {
+    let life = Lifecycle::new(setup.ramp_s, duration_s);
+    if setup.homing.any() {
+        life.homing_first(setup.homing.timeout.as_secs_f64())
+    } else {
+        life
     }
 }
 

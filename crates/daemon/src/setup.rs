@@ -26,6 +26,10 @@ pub struct LinkSetup {
     pub link: LinkConfig,
     /// Wire time of one exchange plus the answer allowance.
     pub min_reply_timeout: Duration,
+    /// Wire time of one exchange (the tick's frame out, its ack back) at `baud`.
+    pub wire_time: Duration,
+    /// How long the controller may take to start its answer (`answer_ms`).
+    pub answer_allowance: Duration,
     /// The driver and its own settings.
     pub driver: DriverConfig,
     /// Each tick's answer is read at the next tick (`link.pipeline`, for a driver that
@@ -120,6 +124,8 @@ impl Setup {
                 baud: port.baud,
                 link,
                 min_reply_timeout: min,
+                wire_time: min.saturating_sub(port.answer_allowance),
+                answer_allowance: port.answer_allowance,
                 driver: port.driver.clone(),
                 pipeline: config.link.pipeline && port.driver.can_pipeline(),
             });
@@ -141,6 +147,27 @@ impl Setup {
     /// The config's path as messages name it.
     pub fn config_path(&self) -> &Path {
         &self.config_path
+    }
+}
+
+impl LinkSetup {
+    /// How long the answer to a tick's frame has before its first attempt counts as missed:
+    /// the whole `period` when pipelined (it is read at the next tick), else one attempt's
+    /// reply timeout.
+    pub fn first_answer_within(&self, period: Duration) -> Duration {
+        if self.pipeline {
+            period
+        } else {
+            self.link.reply_timeout
+        }
+    }
+
+    /// What the first attempt allows beyond the wire time and the answer allowance
+    /// ([`LinkSetup::first_answer_within`] minus [`LinkSetup::min_reply_timeout`]): the room
+    /// left for the serial drivers' and both ends' scheduling before a retransmission.
+    pub fn margin(&self, period: Duration) -> Duration {
+        self.first_answer_within(period)
+            .saturating_sub(self.min_reply_timeout)
     }
 }
 

@@ -53,13 +53,17 @@ pub struct Summary {
     pub ending: Ending,
 }
 
+/// The summary's first words ([`Summary::to_text`]: `run ended: ` and the ending), by which the
+/// console knows the summary's event among the others.
+pub const SUMMARY_FIRST: &str = "run ended: ";
+
 impl Summary {
     /// The summary as text, one item a line; the first line says how the run ended.
     pub fn to_text(&self) -> String {
         use std::fmt::Write;
         let us = |ns: u64| ns as f64 / 1000.0;
         let mut s = String::new();
-        let _ = writeln!(s, "run ended: {}", self.ending);
+        let _ = writeln!(s, "{SUMMARY_FIRST}{}", self.ending);
         let _ = writeln!(
             s,
             "sea time {:.2} s, {} ticks, {} missed, {} log records lost, {} retransmits",

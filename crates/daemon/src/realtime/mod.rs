@@ -129,6 +129,129 @@ fn lock_memory() -> Result<(), Errno> {
     Ok(())
 }
 
+/// How much nicer than the tick thread [`lower_helpers`] makes the run's own helper threads
+/// (`setpriority`'s nice, added to the tick thread's, at most 19): CFS then gives the tick thread about three times the share of
+/// each of them when they compete for a CPU (weights 1024 against 335), while they still
+/// outrank the builds and batch jobs that share a lab machine at nice 10 and more.
+pub const HELPER_NICE: i32 = 5;
+
+/// The thread names (as the kernel keeps them: 15 bytes) of the helper threads that
+/// [`lower_helpers`] lowers: the virtual controllers (`vctl-NAME`), the logger, the live view
+/// and the console.
+pub const HELPER_THREADS: [&str; 4] =
+    ["vctl-", "platformd-log", "platformd-live", "platformd-cons"];
+
+/// What [`lower_helpers`] did: the threads lowered, and those it could not lower.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct HelperReport {
+    /// `NAME (TID)` of every thread now at [`HelperReport::nice`].
+    pub lowered: Vec<String>,
+    /// The nice value they were given: the tick thread's plus [`HELPER_NICE`], at most 19.
+    pub nice: i32,
+    /// `NAME (TID): why` of every helper thread left as it was.
+    pub refused: Vec<String>,
+}
+
+impl HelperReport {
+    /// Logs the report at time 0: an info event for the threads lowered, a warning for the rest.
+    pub fn log(&self, log: &LogSender) {
+        if !self.lowered.is_empty() {
+            log.event(
+                0,
+                Level::Info,
+                format!(
+                    "realtime: helper threads at nice {} ({HELPER_NICE} below the tick thread): {}",
+                    self.nice,
+                    self.lowered.join(", ")
+                ),
+            );
+        }
+        if !self.refused.is_empty() {
+            log.event(
+                0,
+                Level::Warning,
+                format!(
+                    "realtime: helper threads left at the tick thread's priority: {}",
+                    self.refused.join(", ")
+                ),
+            );
+        }
+    }
+}
+
+/// The threads of this process other than the calling one, as (TID, name), from
+/// `/proc/self/task`; empty where it cannot be read.
+pub fn other_threads() -> Vec<(i32, String)> {
+    let me = own_tid();
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
+        return Vec::new();
+    };
+    let mut out: Vec<(i32, String)> = dir
+        .filter_map(|e| {
+            let e = e.ok()?;
+            let tid = e.file_name().to_str()?.parse::<i32>().ok()?;
+            let name = std::fs::read_to_string(e.path().join("comm")).ok()?;
+            Some((tid, name.trim_end().to_owned()))
+        })
+        .filter(|(tid, _)| Some(*tid) != me)
+        .collect();
+    out.sort();
+    out
+}
+
+/// Lowers the run's own helper threads ([`HELPER_THREADS`]: virtual controllers, logger, live
+/// view, console) to the calling thread's nice plus [`HELPER_NICE`], so that on a loaded CPU they wait for the tick thread
+/// rather than it for them (with `[realtime] priority` the tick thread is `SCHED_FIFO` and
+/// outranks them anyway). Call from the tick thread once they have started. Raising a
+/// thread's nice needs no right; a refusal is reported, never fatal.
+pub fn lower_helpers() -> HelperReport {
+    let own = own_tid().and_then(nice_of).unwrap_or(0);
+    let mut report = HelperReport {
+        nice: (own + HELPER_NICE).min(19),
+        ..HelperReport::default()
+    };
+    for (tid, name) in other_threads() {
+        if !HELPER_THREADS.iter().any(|p| name.starts_with(p)) {
+            continue;
+        }
+        match set_nice(tid, report.nice) {
+            Ok(()) => report.lowered.push(format!("{name} ({tid})")),
+            Err(e) => report.refused.push(format!("{name} ({tid}): {e}")),
+        }
+    }
+    report
+}
+
+/// The calling thread's TID (`/proc/thread-self` names it).
+pub fn own_tid() -> Option<i32> {
+    std::fs::read_link("/proc/thread-self")
+        .ok()
+        .and_then(|p| p.file_name()?.to_str()?.parse::<i32>().ok())
+}
+
+/// The nice value of thread `tid` of this process (field 19 of `/proc/self/task/TID/stat`).
+pub fn nice_of(tid: i32) -> Option<i32> {
+    let stat = std::fs::read_to_string(format!("/proc/self/task/{tid}/stat")).ok()?;
+    // The name (field 2) is in parentheses and may hold spaces: count from its end.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    rest.split_whitespace().nth(16)?.parse().ok()
+}
+
+/// Sets the nice value of thread `tid` of this process (Linux keeps nice per thread:
+/// `setpriority(PRIO_PROCESS, tid, nice)`). nix does not wrap `setpriority`, so the second
+/// function of this crate allowed `unsafe`.
+#[allow(unsafe_code)]
+fn set_nice(tid: i32, nice: i32) -> Result<(), Errno> {
+    let Ok(who) = libc::id_t::try_from(tid) else {
+        return Err(Errno::EINVAL);
+    };
+    Errno::clear();
+    // SAFETY: plain integers in, an integer out; the call reads and keeps no memory of ours.
+    // A `tid` that has exited since it was listed makes it fail with ESRCH, nothing worse.
+    let rc = unsafe { libc::setpriority(libc::PRIO_PROCESS, who, nice) };
+    if rc == 0 { Ok(()) } else { Err(Errno::last()) }
+}
+
 /// Touches [`PREFAULT_STACK_BYTES`] of the stack below the caller, one write per page, so the
 /// pages are resident (and, memory being locked, stay so) before the tick needs them.
 #[inline(never)]
@@ -141,8 +264,8 @@ fn prefault_stack() {
     std::hint::black_box(&mut buf);
 }
 
-/// Puts the calling thread under `SCHED_FIFO` at `priority`. The one call here that nix does
-/// not wrap (`pthread_setschedparam`), so the one function of this crate allowed `unsafe`.
+/// Puts the calling thread under `SCHED_FIFO` at `priority`. A call that nix does not wrap
+/// (`pthread_setschedparam`), so one of the two functions of this crate allowed `unsafe`.
 #[allow(unsafe_code)]
 fn set_fifo(priority: u8) -> Result<(), Errno> {
     let param = libc::sched_param {
@@ -226,6 +349,44 @@ mod tests {
         })
         .join()
         .expect("thread");
+    }
+
+    // A thread named as a helper is lowered to HELPER_NICE; the caller and a thread of
+    // another name keep theirs. (Other tests' threads of this process are not helpers.)
+    #[test]
+    fn helper_threads_are_lowered_and_the_caller_is_not() {
+        let tid = || own_tid().expect("own TID");
+        let park = |name: &str| {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
+            let h = std::thread::Builder::new()
+                .name(name.into())
+                .spawn(move || {
+                    tx.send(tid()).expect("send");
+                    let _ = done_rx.recv();
+                })
+                .expect("spawn");
+            (rx.recv().expect("tid"), done_tx, h)
+        };
+        let (helper, stop_helper, h1) = park("vctl-test");
+        let (other, stop_other, h2) = park("not-a-helper");
+        let me = tid();
+        let before = nice_of(me).expect("own nice");
+        let r = lower_helpers();
+        assert!(
+            r.lowered
+                .iter()
+                .any(|t| t == &format!("vctl-test ({helper})")),
+            "{r:?}"
+        );
+        assert_eq!(r.nice, (before + HELPER_NICE).min(19));
+        assert_eq!(nice_of(helper), Some(r.nice));
+        assert_eq!(nice_of(other), Some(before));
+        assert_eq!(nice_of(me), Some(before));
+        for (tx, h) in [(stop_helper, h1), (stop_other, h2)] {
+            drop(tx);
+            h.join().expect("thread");
+        }
     }
 
     #[test]

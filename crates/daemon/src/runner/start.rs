@@ -420,6 +420,11 @@ pub fn run(opts: &RunOptions, flags: Arc<StopFlags>) -> anyhow::Result<Outcome> 
     let outputs = start_outputs(opts, &config, &setup, &plan, &log_dir, info, &flags)?;
     let sender = outputs.logger.sender().clone();
     log_start_events(&sender, &leftovers, &plan, program.as_ref(), &setup);
+    if !opts.simulate {
+        for w in identity_warnings(&setup) {
+            sender.event(0, Level::Warning, w);
+        }
+    }
     let (hook, pending_injections) = sim
         .as_ref()
         .and_then(|s| injection_hook(s, &opts.inject, &sender))
@@ -571,6 +576,30 @@ fn log_start_events(
     log_plan_events(sender, plan, program, setup);
 }
 
+/// One warning per native controller of `setup` without `identity` (for a real controller:
+/// under `--simulate` the virtual controllers' names are checked anyway): any controller that
+/// answers on its port is accepted, so swapped ports go unnoticed until a homing or travel
+/// check happens to trip.
+pub fn identity_warnings(setup: &Setup) -> Vec<String> {
+    ControllerId::ALL
+        .into_iter()
+        .filter(|&c| {
+            let d = &setup.links[c].driver;
+            d.grbl().is_none() && d.identity().is_none()
+        })
+        .map(|c| {
+            format!(
+                "controllers.{k}: no identity: whatever controller answers on {p} is taken for \
+                 controller {n} (swapped ports show only when a homing or travel check happens \
+                 to trip); set controllers.{k}.identity to the name its ID reports",
+                k = c.key(),
+                p = setup.links[c].port,
+                n = c.name()
+            )
+        })
+        .collect()
+}
+
 /// What a run starts from, once loaded and planned.
 struct Start {
     setup: Setup,
@@ -601,6 +630,7 @@ fn connect_and_run(
         paths,
         clock,
     } = start;
+    let (links, period) = (setup.links.clone(), setup.period);
     let peers = if opts.simulate {
         Peers::Virtual { fast: opts.fast }
     } else {
@@ -645,11 +675,18 @@ fn connect_and_run(
     if let Some(r) = rig {
         runner.set_rig(r);
     }
-    outputs
-        .console
-        .block(outputs.block.clone() + &crate::console::controllers_line(&paths, kinds));
+    outputs.console.block(
+        outputs.block.clone()
+            + &crate::console::controllers_line(&paths, kinds)
+            + &crate::console::exchange_lines(&links, period, kinds),
+    );
     // [realtime] on this thread, the one that runs the ticks (daemon::realtime).
     crate::realtime::apply(realtime).log(sender);
+    if !opts.fast {
+        // The run's own helpers (virtual controllers, logger, live view, console) wait for the
+        // tick on a busy CPU, not it for them; on simulated time there is no deadline.
+        crate::realtime::lower_helpers().log(sender);
+    }
     runner.run()
 }
 

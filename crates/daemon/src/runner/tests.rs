@@ -233,3 +233,87 @@ fn a_controller_that_stops_answering_is_a_fault_and_the_other_is_emergency_stopp
     }
     assert_eq!(summary.ending.exit_status(), ExitStatus::ControllerFault);
 }
+
+/// Steps `rig` to the end of its park (the controllers report neutral) without stopping the
+/// axes, so a fault can be injected before the park's stop and disable.
+fn park_without_stopping(rig: &mut Rig) {
+    while rig.runner.step().expect("tick") {}
+    assert_eq!(rig.runner.phase(), Phase::Park);
+}
+
+// Issue 25, point 2: the replies to the park's decelerating stop are lost (the controller
+// executes it but its answers never arrive, past the retries): the stop is not confirmed, so
+// the controller is sent the emergency stop until it confirms, and the summary says both.
+#[test]
+fn an_unconfirmed_park_stop_falls_back_to_the_emergency_stop_until_confirmed() {
+    let mut rig = rig(1.0);
+    park_without_stopping(&mut rig);
+    let attempts = rig.runner.setup.links[ControllerId::A].link.retries + 1;
+    rig.controllers[ControllerId::A].inject(Fault::DropReplies(attempts));
+    let summary = rig.runner.finish(Ok(()));
+    let Ending::StopNotConfirmed { stop } = &summary.ending else {
+        panic!("expected an unconfirmed stop, got {}", summary.ending);
+    };
+    assert!(
+        stop.contains("A NOT confirmed") && stop.contains("B confirmed"),
+        "{stop}"
+    );
+    assert!(stop.contains("emergency stop of A: confirmed"), "{stop}");
+    assert!(!stop.contains("emergency stop of B"), "{stop}");
+    assert_eq!(summary.ending.exit_status(), ExitStatus::ControllerFault);
+    // A latched its emergency stop; B took the ordinary stop and disable.
+    for s in rig.controllers[ControllerId::A].snapshot().axes {
+        assert!(s.status.has(AxisStatus::ESTOP), "A e-stopped");
+    }
+    for s in rig.controllers[ControllerId::B].snapshot().axes {
+        assert!(!s.status.has(AxisStatus::ESTOP), "B not e-stopped");
+        assert!(!s.status.has(AxisStatus::ENABLED), "B disabled");
+    }
+    let log = rig.log.drain();
+    let last = log
+        .events
+        .last()
+        .map(|(_, _, m)| m.clone())
+        .unwrap_or_default();
+    assert!(last.contains("emergency stop of A: confirmed"), "{last}");
+}
+
+// The peer freezes during the park, before its stop (reads, executes and answers nothing):
+// neither the stop nor the emergency stop that follows it is confirmed, and the summary says
+// so instead of "parked".
+#[test]
+fn a_peer_frozen_during_the_park_is_emergency_stopped_and_reported_not_confirmed() {
+    let mut rig = rig(1.0);
+    park_without_stopping(&mut rig);
+    rig.controllers[ControllerId::B].inject(Fault::Stall);
+    let summary = rig.runner.finish(Ok(()));
+    let Ending::StopNotConfirmed { stop } = &summary.ending else {
+        panic!("expected an unconfirmed stop, got {}", summary.ending);
+    };
+    assert!(
+        stop.contains("A confirmed") && stop.contains("B NOT confirmed"),
+        "{stop}"
+    );
+    assert!(
+        stop.contains("emergency stop of B: NOT confirmed"),
+        "{stop}"
+    );
+    assert_eq!(summary.ending.exit_status(), ExitStatus::ControllerFault);
+}
+
+// A second stop request whose stop a controller does not confirm: the emergency stop follows.
+#[test]
+fn an_unconfirmed_stop_at_once_falls_back_to_the_emergency_stop() {
+    let mut rig = rig(600.0);
+    rig.step_until(Phase::Run);
+    let attempts = rig.runner.setup.links[ControllerId::B].link.retries + 1;
+    rig.controllers[ControllerId::B].inject(Fault::DropReplies(attempts));
+    let summary = rig.runner.finish(Err(Abort::AtOnce));
+    let Ending::StoppedAtOnce { stop } = &summary.ending else {
+        panic!("expected a stop at once, got {}", summary.ending);
+    };
+    assert!(stop.contains("emergency stop of B: confirmed"), "{stop}");
+    for s in rig.controllers[ControllerId::B].snapshot().axes {
+        assert!(s.status.has(AxisStatus::ESTOP), "B e-stopped");
+    }
+}
