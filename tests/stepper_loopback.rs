@@ -611,3 +611,37 @@ fn pipelined_ticks_answer_a_tick_late_and_still_fault_on_a_stall() {
         "{snap:?}"
     );
 }
+
+/// Issue 25, point 1: pipelined, an answer read at the next tick that is late (past its reply
+/// timeout, but it comes) is waited for up to one more reply timeout and taken, not
+/// retransmitted. Here the tick (300 ms) is longer than the reply timeout (200 ms) and the
+/// controller holds its answer 400 ms: the read at 300 ms waits until 500 ms and gets it.
+/// Before, the read found the deadline passed and retransmitted at once.
+#[test]
+fn a_late_pipelined_answer_is_waited_for_not_retransmitted() {
+    use stepper::driver::{Driver, NativeDriver, TickReply};
+    let mut r = rig();
+    handshake(&mut r);
+    let frame = hold(&r);
+    let Rig { mut ctl, vc, .. } = r;
+    ctl.set_config(LinkConfig {
+        reply_timeout: Duration::from_millis(200),
+        retries: 1,
+        fault_after: 3,
+    });
+    let mut d = NativeDriver::new(ctl).pipelined(true);
+    vc.inject(Fault::DelayReplies {
+        count: 1,
+        delay: Duration::from_millis(400),
+    });
+    d.send_tick(frame).expect("send");
+    assert_eq!(d.finish_tick().expect("first"), TickReply::Pending);
+    std::thread::sleep(Duration::from_millis(300));
+    d.send_tick(frame).expect("the late answer is read");
+    assert!(
+        matches!(d.finish_tick().expect("answer"), TickReply::Feedback(_)),
+        "the late answer was taken"
+    );
+    let stats = d.controller().stats();
+    assert_eq!(stats.retransmits, 0, "{stats:?}");
+}

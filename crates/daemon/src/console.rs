@@ -287,8 +287,8 @@ pub fn controllers_line(paths: &PerController<String>, kinds: PerController<Driv
 }
 
 /// The start block's exchange line per native controller: its wire time and answer
-/// allowance, how long the answer has before it is retransmitted (the next tick when
-/// pipelined, else one attempt's reply timeout) and the margin that leaves; a GRBL controller
+/// allowance, how long the answer has before it is retransmitted (pipelined: the
+/// next tick and one reply timeout more, else one attempt's reply timeout) and the margin that leaves; a GRBL controller
 /// streams and is never waited for within a tick.
 pub fn exchange_lines(
     links: &PerController<crate::setup::LinkSetup>,
@@ -309,7 +309,7 @@ pub fn exchange_lines(
             continue;
         }
         let how = if l.pipeline {
-            "pipelined: read at the next tick"
+            "pipelined: read at the next tick, a late one waited for"
         } else {
             "read in its own tick"
         };

@@ -189,8 +189,9 @@ impl<D: Driver> Links<D> {
     }
 
     /// Decelerating stop, then the drivers disabled, on both controllers; a controller that
-    /// confirms neither is sent the emergency stop until it confirms
-    /// ([`Links::estop_unconfirmed`]).
+    /// confirms neither is sent the emergency stop, repeated until it confirms or
+    /// [`stepper::driver::ESTOP_CONFIRM_WITHIN`] has passed (reported in
+    /// [`StopReport::fallback`]).
     pub fn stop_and_disable(&mut self) -> StopReport {
         let results = PerController::from_fn(|c| {
             let d = &mut self.drivers[c];
@@ -200,8 +201,9 @@ impl<D: Driver> Links<D> {
     }
 
     /// Decelerating stop on both controllers; the drivers stay enabled (holding). A controller
-    /// that does not confirm is sent the emergency stop until it confirms
-    /// ([`Links::estop_unconfirmed`]).
+    /// that does not confirm is sent the emergency stop, repeated until it confirms or
+    /// [`stepper::driver::ESTOP_CONFIRM_WITHIN`] has passed (reported in
+    /// [`StopReport::fallback`]).
     pub fn stop(&mut self) -> StopReport {
         let results = PerController::from_fn(|c| self.drivers[c].stop());
         self.estop_unconfirmed(results)

@@ -151,12 +151,14 @@ impl Setup {
 }
 
 impl LinkSetup {
-    /// How long the answer to a tick's frame has before its first attempt counts as missed:
-    /// the whole `period` when pipelined (it is read at the next tick), else one attempt's
-    /// reply timeout.
+    /// How long the answer to a tick's frame has from the frame's send before it is
+    /// retransmitted: pipelined, the whole `period` (it is read at the next tick) plus one
+    /// reply timeout that the next tick waits for a late one
+    /// (`stepper::controller::Controller::finish_move_late`); else one attempt's reply
+    /// timeout.
     pub fn first_answer_within(&self, period: Duration) -> Duration {
         if self.pipeline {
-            period
+            period + self.link.reply_timeout
         } else {
             self.link.reply_timeout
         }

@@ -411,6 +411,23 @@ impl<T: Transport> Controller<T> {
         }
     }
 
+    /// [`finish_move`](Self::finish_move) for an answer read a tick after its frame (the
+    /// pipelined exchange): where the frame's reply timeout has passed, the first attempt still
+    /// waits one reply timeout from now before it retransmits, so an answer that is merely late
+    /// (the controller, its line or this machine busy) is taken rather than retransmitted; a
+    /// failed call then costs the tick its attempts' reply timeouts, as an unpipelined one does.
+    pub fn finish_move_late(&mut self, pending: &PendingCall) -> Result<Feedback, ControllerError> {
+        let deadline = (pending.sent_at + self.config.reply_timeout)
+            .max(self.clock.now() + self.config.reply_timeout);
+        match self.finish_by(pending, deadline)? {
+            Reply::Position(fb) => Ok(fb),
+            reply => Err(ControllerError::UnexpectedReply {
+                command: "MV",
+                reply,
+            }),
+        }
+    }
+
     /// Checks the link, numbers and encodes `cmd`, and sends it once.
     fn begin(&mut self, cmd: &Command) -> Result<PendingCall, ControllerError> {
         match self.state {
@@ -445,11 +462,20 @@ impl<T: Transport> Controller<T> {
 
     /// Waits for the reply to `pending` and retransmits as configured; keeps the counters.
     fn finish(&mut self, pending: &PendingCall) -> Result<Reply, ControllerError> {
+        self.finish_by(pending, pending.sent_at + self.config.reply_timeout)
+    }
+
+    /// [`Controller::finish`] with the first attempt's wait ending at `first_deadline`.
+    fn finish_by(
+        &mut self,
+        pending: &PendingCall,
+        first_deadline: Duration,
+    ) -> Result<Reply, ControllerError> {
         let attempts = 1 + self.config.retries;
         for attempt in 0..attempts {
             let outcome = if attempt == 0 {
                 if pending.sent {
-                    self.await_reply(pending.sent_at + self.config.reply_timeout)?
+                    self.await_reply(first_deadline)?
                 } else {
                     Attempt::Retry
                 }

@@ -239,8 +239,10 @@ impl<T: Transport> NativeDriver<T> {
     /// buffer), then sends the new frame; [`Driver::finish_tick`] returns that answer without
     /// waiting. The tick then never waits on the round trip, at the price of feedback one
     /// tick older (the answer to frame n-1 reports where the axes were when it arrived, about
-    /// the target of frame n-2) and a limit switch seen a tick later. A missing answer is still
-    /// retransmitted, counted and turned into a fault as in the unpipelined exchange. Every
+    /// the target of frame n-2) and a limit switch seen a tick later. An answer not there yet is
+    /// waited for up to one reply timeout before it is retransmitted
+    /// ([`Controller::finish_move_late`]); a missing one is retransmitted, counted and turned
+    /// into a fault as in the unpipelined exchange. Every
     /// other call drops the frame in flight (its late answer is discarded as stale).
     pub fn pipelined(mut self, on: bool) -> Self {
         self.pipelined = on;
@@ -253,7 +255,12 @@ impl<T: Transport> NativeDriver<T> {
         let Some(sent) = self.sent.take() else {
             return Ok(TickReply::Pending);
         };
-        match self.controller.finish_move(&sent) {
+        let answer = if self.pipelined {
+            self.controller.finish_move_late(&sent)
+        } else {
+            self.controller.finish_move(&sent)
+        };
+        match answer {
             Ok(fb) => Ok(TickReply::Feedback(fb)),
             Err(ControllerError::NoReply { attempts }) => Ok(TickReply::Missed { attempts }),
             Err(e) => Err(e.into()),
