@@ -470,6 +470,14 @@ fn load_setup(opts: &RunOptions) -> anyhow::Result<(Config, Setup)> {
             setup.config_path(),
         )?;
     }
+    if opts.fast {
+        // Simulated time has no deadline to protect, and the virtual controllers answer on the
+        // loop's clock, which a pipelined tick moves on before they answer: the ack would
+        // report a later time than its frame's, and the run would not repeat bit for bit.
+        for (_, l) in setup.links.iter_mut() {
+            l.pipeline = false;
+        }
+    }
     setup.notes.push(if opts.no_home {
         "homing: none (--no-home): the counters are trusted as the controllers report them".into()
     } else {
