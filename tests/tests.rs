@@ -20,6 +20,7 @@ mod plant;
 mod realtime;
 mod rig;
 mod safety;
+mod safety_holes;
 mod sensor;
 mod sensor_run;
 mod stepper_loopback;
