@@ -39,7 +39,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         answer_latency,
     });
     let plant: PerAxis<PlantParams> = match &args.plant {
-        Some(path) => daemon::sim::plant_config::load_plant_file(path)?,
+        Some(path) => plan::platform::plant::load_plant_file(path)?,
         None => PerAxis::default(),
     };
     let stop = stop_on_signals()?;

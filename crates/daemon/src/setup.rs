@@ -72,21 +72,7 @@ impl Setup {
             .unwrap_or_else(|| PathBuf::from("(built-in platform config)"));
         let err = |msg: String| InputError::file(&config_path, msg);
         let period = tick_period(config.tick_hz).map_err(|m| err(format!("tick_hz: {m}")))?;
-        let mut axes = Vec::with_capacity(4);
-        let mut planners = Vec::with_capacity(4);
-        for (id, cfg) in AxisId::ALL.into_iter().zip(&config.platform.axes) {
-            let axis = cfg.validate().map_err(|e| err(format!("axes.{id}: {e}")))?;
-            let planner = Planner::new(&axis, period, axis.neutral_usteps()).map_err(|e| {
-                err(format!(
-                    "tick_hz = {}: axis {id} cannot be planned at this tick: {e}",
-                    config.tick_hz
-                ))
-            })?;
-            axes.push(axis);
-            planners.push(planner);
-        }
-        let axes = PerAxis(to_array(axes));
-        let planners = PerAxis(to_array(planners));
+        let (axes, planners) = axes_and_planners(config, period, &err)?;
         let mut notes = Vec::new();
         let mut links = Vec::with_capacity(2);
         for c in ControllerId::ALL {
@@ -163,6 +149,28 @@ impl Setup {
     pub fn config_path(&self) -> &Path {
         &self.config_path
     }
+}
+
+/// The config's axes, validated, and a planner for each at the tick `period`.
+fn axes_and_planners(
+    config: &Config,
+    period: Duration,
+    err: &impl Fn(String) -> InputError,
+) -> Result<(PerAxis<Axis>, PerAxis<Planner>), InputError> {
+    let mut axes = Vec::with_capacity(4);
+    let mut planners = Vec::with_capacity(4);
+    for (id, cfg) in AxisId::ALL.into_iter().zip(&config.platform.axes) {
+        let axis = cfg.validate().map_err(|e| err(format!("axes.{id}: {e}")))?;
+        let planner = Planner::new(&axis, period, axis.neutral_usteps()).map_err(|e| {
+            err(format!(
+                "tick_hz = {}: axis {id} cannot be planned at this tick: {e}",
+                config.tick_hz
+            ))
+        })?;
+        axes.push(axis);
+        planners.push(planner);
+    }
+    Ok((PerAxis(to_array(axes)), PerAxis(to_array(planners))))
 }
 
 /// Hands each GRBL board its own homing cycle (`$22`-`$27`, `$H`) where `homing` homes one of

@@ -1,6 +1,6 @@
 //! `--simulate`: virtual controllers (the protocol's reference implementation) serving
 //! pseudo-terminal pairs; the daemon opens their paths like real serial ports. Behind each
-//! axis a virtual plant (`[plant.NAME]`, [`plant_config`]; ideal without one) whose true plate
+//! axis a virtual plant (`[plant.NAME]`, `plan::platform::plant`; ideal without one) whose true plate
 //! [`Simulation::plate_pose_now`] reads.
 
 use anyhow::Context;
@@ -11,8 +11,6 @@ use stepper::clock::SharedClock;
 use stepper::virtual_controller::{
     LineTiming, PlantParams, VirtualAxis, VirtualConfig, VirtualController,
 };
-
-pub mod plant_config;
 
 /// Virtual controllers serving pty pairs.
 #[derive(Debug)]

@@ -1,8 +1,10 @@
 //! The platform the daemon drives: its four axes (from `stepper`, the one place the built-in
 //! paper platform is defined) and their limits as the kinematics sees them; the platform
 //! config's `[axes]` and `[homing]` tables ([`AxesSection`], [`HomingSection`]) and how each
-//! axis is homed ([`HomingConfig`]).
+//! axis is homed ([`HomingConfig`]); and, for `--simulate`, the virtual plant behind each axis
+//! (`[plant.NAME]`, [`plant`]).
 
+pub mod plant;
 mod section;
 
 pub use section::{AxesSection, AxisHoming, HomeMode, HomingConfig, HomingSection};

@@ -4,8 +4,8 @@
 //! line, column, key, allowed range). No table: the ideal plant. The model is
 //! [`stepper::virtual_controller::plant`]'s.
 
+use crate::input::{InputError, Located, from_toml};
 use format::axes::{AxisId, PerAxis};
-use plan::input::{InputError, Located, from_toml};
 use serde::Deserialize;
 use std::path::Path;
 use stepper::virtual_controller::plant::{DEFAULT_DAMPING_RATIO, MAX_NATURAL_HZ};
