@@ -606,3 +606,71 @@ fn down_to_travel_min(sim: &crate::util::SimController) -> stepper::protocol::Fe
     }
     fb
 }
+
+// `daemon::sim::Simulation::plate_pose_now`, as the virtual sensor calls it (from another
+// thread, through an Arc): every axis's true plate in mm / deg at the clock's time. With 0.1 deg
+// of backlash on swing, a 1 deg move up leaves the plate at 1 - 0.05 deg while the counter reads
+// 1 deg; the ideal axes stay at neutral (level 200 mm, lift 37.5 mm, rotary 0 deg).
+#[test]
+fn simulation_reads_the_plate_pose_in_axis_units() {
+    use daemon::sim::Simulation;
+    use format::axes::{AxisId, ControllerId, PerAxis, PerController};
+    fn send_sync<T: Send + Sync>(_: &T) {}
+    let config = daemon::config::Config::builtin();
+    let setup = daemon::setup::Setup::new(&config).expect("setup");
+    let mut plant = PerAxis::<PlantParams>::default();
+    plant[AxisId::Swing].backlash_m_or_rad = deg(0.1);
+    let clock = ManualClock::new();
+    let sim = {
+        let _guard = pty_lock();
+        Simulation::start_with_plant(
+            &setup.axes,
+            &plant,
+            PerController([None, None]),
+            Some(Arc::new(clock.clone())),
+        )
+        .expect("simulation")
+    };
+    let sim = Arc::new(sim);
+    send_sync(&sim);
+    assert_eq!(sim.plate_pose_now().0, [200.0, 37.5, 0.0, 0.0]);
+    let transport = {
+        let _guard = pty_lock();
+        SerialTransport::open(&sim.paths[ControllerId::B], 115_200).expect("open")
+    };
+    let mut ctl = Controller::new(transport, link());
+    ctl.identify().expect("identify");
+    let b = [&setup.axes[AxisId::Swing], &setup.axes[AxisId::Rotary]];
+    for (slot, axis) in AxisSlot::BOTH.into_iter().zip(b) {
+        ctl.configure_from(slot, axis).expect("configure");
+    }
+    ctl.enable(true).expect("enable");
+    ctl.move_to([
+        AxisMove {
+            target_usteps: 2000,
+            rate_usteps_per_s: 4000,
+        },
+        AxisMove {
+            target_usteps: 0,
+            rate_usteps_per_s: 0,
+        },
+    ])
+    .expect("swing up 1 deg");
+    clock.advance(Duration::from_secs(1));
+    let reader = Arc::clone(&sim);
+    let pose = std::thread::spawn(move || reader.plate_pose_now())
+        .join()
+        .expect("reader");
+    let fb = ctl.query().expect("query");
+    assert_eq!(fb.positions_usteps[0], 2000, "the counter reads 1 deg");
+    assert!((pose[AxisId::Swing] - 0.95).abs() < 1e-9, "{pose:?}");
+    assert_eq!([pose[AxisId::Level], pose[AxisId::Lift]], [200.0, 37.5]);
+    let si = sim.plate_pose_now_si();
+    assert!(
+        (si[AxisId::Swing] - deg(0.95)).abs() < 1e-12 && (si[AxisId::Lift] - 0.0375).abs() < 1e-15
+    );
+    drop(ctl);
+    if let Ok(sim) = Arc::try_unwrap(sim) {
+        sim.stop();
+    }
+}

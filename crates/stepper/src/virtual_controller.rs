@@ -12,6 +12,12 @@
 //! At power-up the counter equals [`VirtualAxis::counter_start_usteps`] wherever the axis
 //! physically is ([`VirtualAxis::physical_start_usteps`]); homing (`HM`) drives to the lower
 //! switch and makes the counter read the switch position, so counter and physical position agree.
+//!
+//! Behind an axis's counter there may be a virtual plant ([`plant`], [`VirtualAxis::plant`]):
+//! lost steps, backlash, compliance and friction between the steps counted and the plate. The
+//! controller keeps reporting its counter, as a real open-loop one does; the true shaft and plate
+//! are in the [`Snapshot`] and in [`VirtualController::plate_now`]. The limit switches then act
+//! on the plate. Without a plant (the default) the plate is where the counter says, as before.
 
 use std::io;
 use std::sync::atomic::{AtomicBool, Ordering};
