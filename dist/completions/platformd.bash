@@ -511,7 +511,7 @@ _platformd() {
             return 0
             ;;
         platformd__subcmd__sim__subcmd__controller)
-            opts="-h --axes --baud --answer-ms --help"
+            opts="-h --axes --baud --answer-ms --plant --help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -526,6 +526,10 @@ _platformd() {
                     return 0
                     ;;
                 --answer-ms)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --plant)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

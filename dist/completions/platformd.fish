@@ -69,6 +69,7 @@ complete -c platformd -n "__fish_platformd_using_subcommand synth" -s h -l help 
 complete -c platformd -n "__fish_platformd_using_subcommand sim-controller" -l axes -d 'The two axes of the built-in platform it drives' -r
 complete -c platformd -n "__fish_platformd_using_subcommand sim-controller" -l baud -d 'Baud rate of the simulated line: every reply waits for the command\'s and its own bytes at 10 bits a byte (0: answer at once, as a bare pseudo-terminal does)' -r
 complete -c platformd -n "__fish_platformd_using_subcommand sim-controller" -l answer-ms -d 'Time from a command\'s last byte to the reply\'s first, ms' -r
+complete -c platformd -n "__fish_platformd_using_subcommand sim-controller" -l plant -d 'A TOML file of `[plant.NAME]` tables (as in the platform config): the virtual plant behind the axes (backlash, compliance, dead band, pull-out; docs/sensor.md). The counter still reports the steps issued. Default: the ideal plant' -r -F
 complete -c platformd -n "__fish_platformd_using_subcommand sim-controller" -s h -l help -d 'Print help'
 complete -c platformd -n "__fish_platformd_using_subcommand grbl-setup" -l config -d 'Platform config naming the controller, its port and `driver = "grbl"`' -r -F
 complete -c platformd -n "__fish_platformd_using_subcommand grbl-setup" -l controller -d 'Which controller: a or b' -r
