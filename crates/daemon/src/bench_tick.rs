@@ -343,6 +343,8 @@ fn daemon_loop(
         }
     };
     let report = crate::realtime::apply(&config.realtime);
+    // As a run does (runner::start): the simulation's own threads below the tick thread.
+    let _ = crate::realtime::lower_helpers();
     let started = std::time::Instant::now();
     let summary = runner.run();
     let wall_s = started.elapsed().as_secs_f64();
