@@ -220,7 +220,11 @@ fn shipped_sensor_config_is_valid() {
     assert_eq!(s.divergence.hold_s, 0.5);
     // 6 x 0.01 deg noise + 0.005 deg (half PASHR's 0.01) + the 0.1 deg backlash allowance.
     let swing = s.divergence.bound[format::axes::AxisId::Swing].expect("swing watched");
-    assert!((swing.to_degrees() - 0.165).abs() < 1e-9, "{}", swing.to_degrees());
+    assert!(
+        (swing.to_degrees() - 0.165).abs() < 1e-9,
+        "{}",
+        swing.to_degrees()
+    );
     assert!(s.divergence.bound[format::axes::AxisId::Level].is_none());
     let b = c.plant[format::axes::AxisId::Swing].backlash_m_or_rad;
     assert!((b - 0.1f64.to_radians()).abs() < 1e-15);
