@@ -344,8 +344,9 @@ fn two_grbl_boards_run_the_storm_in_real_time_then_sigterm_parks() {
         .unwrap_or(60.0);
     // One named symptom is still tried again: a board that stops following in Jog ("GRBL
     // stopped following ... state Jog") was seen in CI on an otherwise idle machine with both
-    // firmwares' clocks at 1.00x and no missed tick, so it is not starvation; whether it is
-    // grbl-sim's or GRBL's own is not yet shown (issue 25, point 5, left open). The daemon
+    // firmwares' clocks at 1.00x and no missed tick, so it is not starvation; its mechanism,
+    // read in grbl-sim's code, is the simulator's shared SREG, which a real board cannot have
+    // (docs/controllers.md, "The simulator's clock"; not yet traced running). The daemon
     // faulted cleanly (exit 3, both stops confirmed) each time; it is said, never passed
     // silently, and any other failure fails at once.
     for attempt in 1..=3 {
