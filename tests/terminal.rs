@@ -124,7 +124,7 @@ fn sim_terminal_is_up_when_still_and_down_when_swinging() {
     let got = records(&rx, |r| r.len() == 199);
     let (status, stderr) = sim.stop();
     assert!(status.success(), "{status}: {stderr}");
-    assert!(stderr.contains("bad: 1"), "{stderr}");
+    assert!(stderr.contains("1 not valid sentences"), "{stderr}");
     assert_eq!(got[0].state, LinkState::Unknown);
     let statuses = &got[1..];
     assert_eq!(statuses.len(), 198, "{stderr}");
