@@ -88,14 +88,7 @@ impl Simulation {
     /// ([`stepper::virtual_controller::VirtualController::plate_now`]). Callable from any
     /// thread through an `Arc<Simulation>`; no allocation.
     pub fn plate_pose_now(&self) -> PerAxis<f64> {
-        let mut out = PerAxis([0.0; 4]);
-        for c in ControllerId::ALL {
-            let plate = self.controllers[c].plate_now();
-            for (slot, id) in c.axes().into_iter().enumerate() {
-                out.0[id.index()] = plate[slot] * self.units_per_ustep[id];
-            }
-        }
-        out
+        plate_of(&self.controllers, &self.units_per_ustep)
     }
 
     /// The true plate in SI (m or rad) as a function another thread calls (the virtual
@@ -104,16 +97,7 @@ impl Simulation {
         let controllers = self.controllers.clone();
         let si_per_ustep =
             PerAxis::from_fn(|id: AxisId| self.units_per_ustep[id] / id.kind().display().1);
-        std::sync::Arc::new(move || {
-            let mut out = PerAxis([0.0; 4]);
-            for c in ControllerId::ALL {
-                let plate = controllers[c].plate_now();
-                for (slot, id) in c.axes().into_iter().enumerate() {
-                    out.0[id.index()] = plate[slot] * si_per_ustep[id];
-                }
-            }
-            out
-        })
+        std::sync::Arc::new(move || plate_of(&controllers, &si_per_ustep))
     }
 
     /// As [`Simulation::plate_pose_now`], in SI (m or rad).
@@ -145,4 +129,20 @@ impl Simulation {
             })
         })
     }
+}
+
+/// Every axis's true plate at the clock's time now (each controller's
+/// [`VirtualController::plate_now`]), in microsteps times `per_ustep` (the unit wanted).
+fn plate_of(
+    controllers: &PerController<Arc<VirtualController>>,
+    per_ustep: &PerAxis<f64>,
+) -> PerAxis<f64> {
+    let mut out = PerAxis([0.0; 4]);
+    for c in ControllerId::ALL {
+        let plate = controllers[c].plate_now();
+        for (slot, id) in c.axes().into_iter().enumerate() {
+            out.0[id.index()] = plate[slot] * per_ustep[id];
+        }
+    }
+    out
 }
