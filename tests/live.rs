@@ -304,8 +304,8 @@ fn a_foxglove_client_subscribes_and_decodes_live_messages() {
 }
 
 // A run with a motion sensor (the virtual one, on UDP) shows `/platform/measured` live: the
-// channel is advertised with its first sample, with the log's schema, and its messages decode
-// as the log's; the same samples are in the log.
+// channel is advertised with the run's first channels, before any sample, with the log's
+// schema, and its messages decode as the log's; the same samples are in the log.
 #[test]
 fn the_live_view_shows_the_measured_motion_of_a_sensor() {
     let _pty = pty_lock();
@@ -318,32 +318,34 @@ fn the_live_view_shows_the_measured_motion_of_a_sensor() {
     let topic = Topic::PlatformMeasured;
     let mut channel = None;
     let mut got: Vec<(u64, Message)> = Vec::new();
-    let mut resubscribed = 0;
+    let mut advertisements = 0;
     let deadline = Instant::now() + Duration::from_secs(60);
     while got.len() < 20 && Instant::now() < deadline {
         match next_frame(&mut ws) {
             Some(Ws::Text(t)) => {
                 let v: Value = serde_json::from_str(&t).expect("JSON");
                 // The Foxglove SDK (0.30.3, `advertise_channels` in websocket/connected_client.rs)
-                // sends a new channel's advertise before it adds the channel to the client's own
-                // map, so a client that answers at once can be told "Unknown channel ID" and lose
-                // its subscription: subscribe again, as a client must.
-                if v["op"] == "status"
-                    && v["message"]
-                        .as_str()
-                        .is_some_and(|m| m.contains("Unknown channel ID"))
-                    && let Some(id) = channel
-                {
-                    resubscribed += 1;
-                    ws.send(subscribe([(1 + resubscribed, id)]))
-                        .expect("subscribe");
-                    continue;
-                }
+                // sends a channel added while a client is connected to it before it adds the
+                // channel to that client's map, so a subscription sent at once can be refused
+                // as an unknown channel: the live view advertises the run's channels before
+                // a client connects, so this must not happen.
+                assert!(
+                    !(v["op"] == "status"
+                        && v["message"]
+                            .as_str()
+                            .is_some_and(|m| m.contains("Unknown channel ID"))),
+                    "the subscription was refused: {t}"
+                );
                 if v["op"] != "advertise" {
                     continue;
                 }
+                advertisements += 1;
                 for c in v["channels"].as_array().expect("channels") {
                     if c["topic"] == topic.name() {
+                        assert_eq!(
+                            advertisements, 1,
+                            "{topic} advertised after the first channels"
+                        );
                         assert_eq!(c["schemaName"], topic.schema_name());
                         let schema: Value =
                             serde_json::from_str(c["schema"].as_str().expect("schema"))
@@ -372,11 +374,7 @@ fn the_live_view_shows_the_measured_motion_of_a_sensor() {
     drop(ws);
     let out = child.wait_with_output().expect("ends");
     assert!(channel.is_some(), "{topic} never advertised: {seen:#?}");
-    assert!(
-        got.len() >= 20,
-        "{} samples received ({resubscribed} subscriptions again after Unknown channel ID)",
-        got.len()
-    );
+    assert!(got.len() >= 20, "{} samples received", got.len());
     assert_eq!(out.status.code(), Some(0), "parks after one SIGINT");
     // Every sample the client got is one the log holds, at the same log time.
     let logs = files_ending(&dir.join("logs"), ".mcap");

@@ -424,7 +424,8 @@ fn thread_nices(pid: u32) -> Vec<(String, i32)> {
 
 // Point 4 (the deterministic half): in a real-time simulated run the virtual controllers'
 // threads and the logger run HELPER_NICE below the tick thread (the main thread), which keeps
-// its own nice; the log says which threads were lowered.
+// its own nice, and no other thread but the signal thread is beside it; the log says which
+// threads were lowered.
 #[test]
 fn the_simulations_threads_run_below_the_tick_thread() {
     let dir = temp_dir("holes_helpers");
@@ -432,9 +433,10 @@ fn the_simulations_threads_run_below_the_tick_thread() {
     // Tolerant links: a loaded machine must not fault this run, whose subject is its threads.
     let cfg = dir.join("platform.toml");
     std::fs::write(&cfg, "[link]\nfault_after = 25\n").expect("config");
+    // With the live view, whose server runs on the Foxglove SDK's own tokio runtime.
     let mut child = Command::new(platformd_bin())
         .args(["--profile", "configs/calm.toml", "--simulate", "--no-home"])
-        .args(["--duration-s", "3", "--config"])
+        .args(["--live", "0", "--duration-s", "3", "--config"])
         .arg(&cfg)
         .arg("--log-dir")
         .arg(&logs)
@@ -463,7 +465,7 @@ fn the_simulations_threads_run_below_the_tick_thread() {
             && vctl.iter().all(|&n| n > main)
             && log > main
         {
-            seen = Some((main, vctl, log));
+            seen = Some((main, vctl, log, threads));
             break;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -471,7 +473,7 @@ fn the_simulations_threads_run_below_the_tick_thread() {
     // How the run ended is not this test's subject (on a loaded machine a stop may go
     // unconfirmed and be e-stopped instead); that it ran with its helpers lowered is.
     let out = child.wait_with_output().expect("ends");
-    let (main, vctl, log) = seen.unwrap_or_else(|| {
+    let (main, vctl, log, threads) = seen.unwrap_or_else(|| {
         panic!(
             "the helper threads were never below the tick thread: {}",
             text(&out)
@@ -481,6 +483,28 @@ fn the_simulations_threads_run_below_the_tick_thread() {
     assert!(
         vctl.iter().all(|&n| n == want) && log == want,
         "{main} {vctl:?} {log}"
+    );
+    // Every other thread is a helper, lowered, or the signal thread (which only waits for
+    // signals): a thread started unnamed takes the process's name and the tick thread's nice,
+    // which is how the log's zstd workers (the mcap crate starts one per CPU by default) went
+    // unlowered and held the tick's wake-up back by 2-3 ms (docs/PERFORMANCE.md).
+    let ticks = threads.iter().filter(|(n, _)| n == "platformd").count();
+    let beside: Vec<_> = threads
+        .iter()
+        .filter(|(n, nice)| {
+            let helper = daemon::realtime::HELPER_THREADS
+                .iter()
+                .any(|h| n.starts_with(h));
+            n != "platformd" && n != "platformd-signa" && !(helper && *nice == want)
+        })
+        .collect();
+    assert!(
+        ticks == 1 && beside.is_empty(),
+        "threads beside the tick thread that are not lowered helpers: {beside:?} of {threads:?}"
+    );
+    assert!(
+        threads.iter().any(|(n, _)| n.starts_with("tokio-")),
+        "the live view's runtime: {threads:?}"
     );
     let ev = events(&only_log(&logs));
     assert!(

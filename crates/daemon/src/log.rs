@@ -661,6 +661,11 @@ impl Writer {
             .profile(MCAP_PROFILE)
             .library(format!("platformd {}", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
+            // On the logger's own thread: zstd's worker threads (one per CPU by default) are
+            // started unnamed at nice 0, outside `realtime::lower_helpers`, and a chunk's
+            // compression (about 3 ms every 0.3 s at 1 kHz) on them held the tick thread's
+            // wake-up back by as long (`perf sched timehist`, docs/PERFORMANCE.md).
+            .compression_threads(0)
             .disable_seeking(true)
             .create(out)
             .map_err(err)?;

@@ -229,24 +229,31 @@ impl std::fmt::Debug for Live {
 }
 
 impl Live {
-    /// Starts the server on `addr` with one channel per topic of [`Topic::ALL`] and the live
-    /// thread; returns it and the tap to give the logger. Log times are `start_unix_ns` plus
-    /// each record's time since the start, as in the log.
+    /// Starts the server on `addr` with one channel per topic of [`Topic::ALL`] and of
+    /// `optional` (the topics this run's setup will write beside them: a sensor's, a
+    /// terminal's, a campaign's, a polled controller's) and the live thread; returns it and
+    /// the tap to give the logger. Log times are `start_unix_ns` plus each record's time since
+    /// the start, as in the log.
+    ///
+    /// Every channel is there before the server takes a client: the Foxglove SDK (0.30.3)
+    /// sends a new channel's advertise to a connected client before it adds the channel to
+    /// that client's table, so a client that subscribes at once can be answered "Unknown
+    /// channel ID" and get nothing. A topic not foreseen still gets its channel with its first
+    /// message, as the log adds it, at that risk.
     pub fn start(
         addr: SocketAddr,
         start_unix_ns: u64,
         scene: SceneGeometry,
+        optional: &[Topic],
     ) -> Result<(Live, LiveTap), LiveError> {
         let fail = |why: String| LiveError { addr, why };
         // A context of its own: nothing else in the process logs to these channels.
         let ctx = foxglove::Context::new();
-        // Every run's topics now; the others (a sensor's, a terminal's, a campaign's, a polled
-        // controller's) with their first message, as the log adds them.
         let mut channels = Channels {
             ctx: ctx.clone(),
             by_topic: vec![None; Topic::COUNT],
         };
-        for t in Topic::ALL {
+        for &t in Topic::ALL.iter().chain(optional) {
             channels.add(t).map_err(fail)?;
         }
         let server = ctx

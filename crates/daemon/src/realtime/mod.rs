@@ -136,10 +136,16 @@ fn lock_memory() -> Result<(), Errno> {
 pub const HELPER_NICE: i32 = 5;
 
 /// The thread names (as the kernel keeps them: 15 bytes) of the helper threads that
-/// [`lower_helpers`] lowers: the virtual controllers (`vctl-NAME`), the logger, the live view
-/// and the console.
-pub const HELPER_THREADS: [&str; 4] =
-    ["vctl-", "platformd-log", "platformd-live", "platformd-cons"];
+/// [`lower_helpers`] lowers: the virtual controllers (`vctl-NAME`), the logger, the live view,
+/// the console, and the threads of the tokio runtime that the Foxglove SDK starts for the live
+/// view's server (`tokio-rt-worker`; nothing else in a run uses tokio).
+pub const HELPER_THREADS: [&str; 5] = [
+    "vctl-",
+    "platformd-log",
+    "platformd-live",
+    "platformd-cons",
+    "tokio-",
+];
 
 /// What [`lower_helpers`] did: the threads lowered, and those it could not lower.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -200,7 +206,7 @@ pub fn other_threads() -> Vec<(i32, String)> {
 }
 
 /// Lowers the run's own helper threads ([`HELPER_THREADS`]: virtual controllers, logger, live
-/// view, console) to the calling thread's nice plus [`HELPER_NICE`], so that on a loaded CPU they wait for the tick thread
+/// view and its server's runtime, console) to the calling thread's nice plus [`HELPER_NICE`], so that on a loaded CPU they wait for the tick thread
 /// rather than it for them (with `[realtime] priority` the tick thread is `SCHED_FIFO` and
 /// outranks them anyway). Call from the tick thread once they have started. Raising a
 /// thread's nice needs no right; a refusal is reported, never fatal.

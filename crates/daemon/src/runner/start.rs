@@ -531,6 +531,37 @@ fn log_dir(opts: &RunOptions, config: &Config) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("logs"))
 }
 
+/// The topics this run writes beside [`format::Topic::ALL`]: a terminal's link status, a
+/// campaign's segments, a sensor's samples, a polled controller's status (the live view
+/// advertises them before a client connects).
+fn optional_topics(
+    opts: &RunOptions,
+    config: &Config,
+    setup: &Setup,
+    program: Option<&Program>,
+) -> Vec<format::Topic> {
+    use format::Topic;
+    let mut topics = Vec::new();
+    if config.rig.terminal.is_some() || opts.sim_terminal {
+        topics.push(Topic::TerminalLink);
+    }
+    if program.is_some() {
+        topics.push(Topic::CampaignSegment);
+    }
+    if config.rig.sensor.is_some() {
+        topics.push(Topic::PlatformMeasured);
+    }
+    for c in format::axes::ControllerId::ALL {
+        if matches!(
+            setup.links[c].driver,
+            crate::controllers::DriverConfig::Grbl(_)
+        ) {
+            topics.push(Topic::controller_status(c));
+        }
+    }
+    topics
+}
+
 /// What records and shows the run: the logger, and the console and live view it feeds (their
 /// taps see the records on the logger thread, never the tick's), with the console's start block.
 struct Outputs {
@@ -553,8 +584,13 @@ fn start_outputs(
     let scene = format::scene::SceneGeometry::from_axes(&setup.axes);
     let live = match opts.live.or(config.live.addr) {
         Some(addr) => Some(
-            crate::live::Live::start(addr, info.start_unix_ns, scene)
-                .map_err(|e| live_error(e, opts.live.is_some(), setup))?,
+            crate::live::Live::start(
+                addr,
+                info.start_unix_ns,
+                scene,
+                &optional_topics(opts, config, setup, program),
+            )
+            .map_err(|e| live_error(e, opts.live.is_some(), setup))?,
         ),
         None => None,
     };
