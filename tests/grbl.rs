@@ -50,9 +50,11 @@ fn sim_exe(test: &str) -> Option<PathBuf> {
             let exe = std::fs::read(&p).expect("read the simulator");
             // Without its pacing, the clock runs on while the firmware's main loop waits for a
             // core, and the stepper empties its segment buffer mid-jog (the same README).
+            // Without hangup.patch a simulator whose host died with the board in Hold runs on.
             for (symbol, patch) in [
                 (&b"sim_sreg_for_interrupts"[..], "sreg.patch"),
                 (&b"sim_pace_stalled_ns"[..], "pace.patch"),
+                (&b"platform_stdin_closed"[..], "hangup.patch"),
             ] {
                 assert!(
                     exe.windows(symbol.len()).any(|w| w == symbol),
@@ -124,6 +126,11 @@ impl Sim {
         let (master, child) = {
             let _pty = pty_lock();
             let (master, slave) = TTYPort::pair().expect("pty pair");
+            // serialport opens the master without close-on-exec, so the firmware inherited it
+            // and held its own line open: a host that died never hung it up. A clone has the
+            // flag (F_DUPFD_CLOEXEC); the original goes.
+            let (master, original) = (master.try_clone_native().expect("clone master"), master);
+            drop(original);
             let path = slave.name().expect("slave has a name");
             // Open the slave by path (std opens it close-on-exec) and close serialport's own
             // descriptor, so that the master sees a hang-up when the firmware dies.
@@ -699,6 +706,72 @@ fn grbl_killed_firmware_ends_the_stream_within_the_bound() {
     );
     // The emergency stop is still tried, and fails plainly.
     assert!(d.estop().is_err());
+}
+
+/// GRBL's state as its status report names it (`<Hold:0|...>` gives `Hold`), asked with `?`
+/// on `port`; None if no report comes within 2 s.
+fn report_state(port: &mut TTYPort) -> Option<String> {
+    use std::io::{Read, Write};
+    port.write_all(b"?").ok()?;
+    let until = Instant::now() + Duration::from_secs(2);
+    let mut text = Vec::new();
+    let mut buf = [0u8; 256];
+    while Instant::now() < until {
+        if let Ok(n) = port.read(&mut buf) {
+            text.extend_from_slice(&buf[..n]);
+        }
+        let line = String::from_utf8_lossy(&text).into_owned();
+        if let Some(start) = line.rfind('<')
+            && line[start..].contains('>')
+        {
+            let report = &line[start + 1..];
+            return Some(report[..report.find(['|', ':', '>'])?].to_owned());
+        }
+    }
+    None
+}
+
+/// A host that dies with its board in Hold (a feed hold in a move: the daemon's decelerating
+/// stop) closes the line; the simulator ends within a second. Upstream grbl-sim waits for a
+/// state below Homing before it ends, which Hold never reaches: an orphaned simulator ran on at
+/// 86 % of a core after a CI run was stopped (tests/grbl-sim/hangup.patch).
+#[test]
+fn grbl_sim_ends_when_its_line_closes_with_the_board_in_hold() {
+    use std::io::Write;
+    let Some(exe) = sim_exe("grbl_sim_ends_when_its_line_closes_with_the_board_in_hold") else {
+        return;
+    };
+    let _g = sim_lock();
+    let (mut sim, d, _clock, _axes, mut spare, _) =
+        setup_and_connect(&exe, "grbl-hangup", tolerant());
+    spare
+        .set_timeout(Duration::from_millis(50))
+        .expect("timeout");
+    spare.write_all(b"G91 G1 X20 F300\n").expect("move");
+    std::thread::sleep(Duration::from_millis(500));
+    spare.write_all(b"!").expect("feed hold");
+    std::thread::sleep(Duration::from_millis(500));
+    let state = report_state(&mut spare);
+    assert_eq!(state.as_deref(), Some("Hold"), "the board is held mid-move");
+    // Both of the host's descriptors of the line close, as when its process is killed.
+    drop(d);
+    drop(spare);
+    let closed = Instant::now();
+    let ended = loop {
+        if let Some(status) = sim.child.try_wait().expect("wait") {
+            break Some(status);
+        }
+        if closed.elapsed() > Duration::from_secs(5) {
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let after = closed.elapsed().as_secs_f64();
+    assert!(
+        ended.is_some(),
+        "the simulator still runs {after:.1} s after its line closed in Hold"
+    );
+    eprintln!("the simulator ended {after:.3} s after its line closed: {ended:?}");
 }
 
 #[test]

@@ -645,3 +645,54 @@ fn a_late_pipelined_answer_is_waited_for_not_retransmitted() {
     let stats = d.controller().stats();
     assert_eq!(stats.retransmits, 0, "{stats:?}");
 }
+
+/// Issue 25, point 4: a pipelined tick waits for a late answer no longer than its driver's
+/// late wait (the daemon gives it at most half the tick: `LinkSetup::late_wait`), where it
+/// waited a whole reply timeout before, which at 1 kHz made every late answer a late next
+/// tick. Reply timeout 400 ms, late wait 50 ms, the answer held 2 s: the second tick's read
+/// gives up after about 50 ms (the default wait would be 400 ms), counts the call missed (no
+/// retries) and later discards the late answer as stale.
+#[test]
+fn a_pipelined_tick_waits_for_a_late_answer_no_longer_than_its_late_wait() {
+    use stepper::driver::{Driver, NativeDriver, TickReply};
+    let mut r = rig();
+    handshake(&mut r);
+    let frame = hold(&r);
+    let Rig { mut ctl, vc, .. } = r;
+    ctl.set_config(LinkConfig {
+        reply_timeout: Duration::from_millis(400),
+        retries: 0,
+        fault_after: 10,
+    });
+    let mut d = NativeDriver::new(ctl)
+        .pipelined(true)
+        .late_answer_wait(Duration::from_millis(50));
+    vc.inject(Fault::DelayReplies {
+        count: 1,
+        delay: Duration::from_secs(2),
+    });
+    d.send_tick(frame).expect("send");
+    assert_eq!(d.finish_tick().expect("first"), TickReply::Pending);
+    std::thread::sleep(Duration::from_millis(500));
+    let started = std::time::Instant::now();
+    d.send_tick(frame).expect("the late answer is looked for");
+    let waited = started.elapsed();
+    assert!(
+        matches!(
+            d.finish_tick().expect("answer"),
+            TickReply::Missed { attempts: 1 }
+        ),
+        "the answer held 2 s is missed"
+    );
+    // Well under the 400 ms reply timeout that the wait was before (a loaded machine may wake
+    // the read late, so no tighter bound).
+    assert!(waited < Duration::from_millis(300), "waited {waited:?}");
+    // The held answer and the next frame's come; the held one is discarded as stale.
+    std::thread::sleep(Duration::from_millis(2500));
+    d.send_tick(frame).expect("send");
+    assert!(
+        matches!(d.finish_tick().expect("answer"), TickReply::Feedback(_)),
+        "the next answer is taken"
+    );
+    assert_eq!(d.controller().stats().stale_replies, 1);
+}

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Builds the GRBL 1.1h simulator the GRBL tests run (tests/grbl.rs, PLATFORMD_GRBL_SIM): the
-# shared peer's build (shared/peers/grbl/build.sh, beside this repository), plus two more fixes of
-# grbl-sim's host glue, sreg.patch and pace.patch, never of the firmware (README.md here says
-# what and why).
+# shared peer's build (shared/peers/grbl/build.sh, beside this repository), plus three more fixes
+# of grbl-sim's host glue, sreg.patch, pace.patch and hangup.patch, never of the firmware
+# (README.md here says what and why).
 # Usage: tests/grbl-sim/build.sh DEST [PEER]   PEER: the peer's directory, by default
 # ../shared/peers/grbl beside this repository. Prints the path of grbl_sim.exe on its last line.
 # Idempotent: a copy built from the same peer and patch is reused. Needs cc, make, patch.
@@ -14,7 +14,7 @@ base_exe=$(bash "$peer/build.sh" "$dest/peer" | tail -n 1)
 base=$dest/peer/grbl-sim-1.1h
 test -x "$base_exe" && test "$base_exe" = "$base/grbl/grbl/grbl-sim/grbl_sim.exe"
 out=$dest/glue
-patches="sreg.patch pace.patch"
+patches="sreg.patch pace.patch hangup.patch"
 exe=$out/grbl/grbl/grbl-sim/grbl_sim.exe
 stamp=$({ cat "$base/.built-from"; for p in $patches; do sha256sum "$here/$p"; done; } | sha256sum | cut -c1-16)
 if [ ! -x "$exe" ] || [ "$(cat "$out/.built-from" 2>/dev/null)" != "$stamp" ]; then
