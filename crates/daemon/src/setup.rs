@@ -184,23 +184,14 @@ fn give_grbl_homing(links: &mut [LinkSetup], homing: &crate::homing::Homing, axe
 }
 
 impl LinkSetup {
-    /// Pipelined: how long the next tick waits for an answer that is not there yet before it is
-    /// retransmitted or missed (`stepper::driver::NativeDriver::late_answer_wait`): one reply
-    /// timeout, at most half the `period`, so that the tick that waits still ends before the
-    /// next deadline. The shipped 50 Hz link (1 retry, 10 ms reply timeouts) waits its 10 ms;
-    /// a 1 kHz tick with no retries (a 1 ms reply timeout) waits 0.5 ms, where a whole
-    /// period's wait made every late answer a late next tick.
-    pub fn late_wait(&self, period: Duration) -> Duration {
-        self.link.reply_timeout.min(period / 2)
-    }
-
     /// How long the answer to a tick's frame has from the frame's send before it is
-    /// retransmitted: pipelined, the whole `period` (it is read at the next tick) plus the
-    /// [late wait](LinkSetup::late_wait) the next tick gives a late one; else one attempt's
-    /// reply timeout.
+    /// retransmitted: pipelined, the whole `period` (it is read at the next tick) plus one
+    /// reply timeout that the next tick waits for a late one
+    /// (`stepper::controller::Controller::finish_move_late`); else one attempt's reply
+    /// timeout.
     pub fn first_answer_within(&self, period: Duration) -> Duration {
         if self.pipeline {
-            period + self.late_wait(period)
+            period + self.link.reply_timeout
         } else {
             self.link.reply_timeout
         }
@@ -319,25 +310,6 @@ mod tests {
             assert_eq!(l.link.reply_timeout, Duration::from_millis(10));
         }
         assert_eq!(s.notes.len(), 2, "{:?}", s.notes);
-    }
-
-    // The late wait of a pipelined tick is one reply timeout, at most half the tick: the
-    // shipped 50 Hz link keeps its 10 ms, the 1 kHz bench (no retries, 1 ms timeouts) 0.5 ms.
-    #[test]
-    fn a_late_answer_is_waited_for_at_most_half_a_tick() {
-        let s = Setup::new(&Config::builtin()).expect("built-in");
-        for (_, l) in s.links.iter() {
-            assert_eq!(l.late_wait(s.period), Duration::from_millis(10));
-            assert_eq!(l.first_answer_within(s.period), Duration::from_millis(30));
-        }
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let bench = Config::load(&root.join("configs/bench-1khz.toml")).expect("bench config");
-        let s = Setup::new(&bench).expect("bench setup");
-        for (_, l) in s.links.iter() {
-            assert_eq!(l.link.reply_timeout, Duration::from_millis(1));
-            assert_eq!(l.late_wait(s.period), Duration::from_micros(500));
-            assert_eq!(l.first_answer_within(s.period), Duration::from_micros(1500));
-        }
     }
 
     #[test]

@@ -413,16 +413,12 @@ impl<T: Transport> Controller<T> {
 
     /// [`finish_move`](Self::finish_move) for an answer read a tick after its frame (the
     /// pipelined exchange): where the frame's reply timeout has passed, the first attempt still
-    /// waits `late_wait` from now before it retransmits, so an answer that is merely late
+    /// waits one reply timeout from now before it retransmits, so an answer that is merely late
     /// (the controller, its line or this machine busy) is taken rather than retransmitted; a
-    /// failed call then costs the tick `late_wait` plus its retransmissions' reply timeouts.
-    pub fn finish_move_late(
-        &mut self,
-        pending: &PendingCall,
-        late_wait: Duration,
-    ) -> Result<Feedback, ControllerError> {
-        let deadline =
-            (pending.sent_at + self.config.reply_timeout).max(self.clock.now() + late_wait);
+    /// failed call then costs the tick its attempts' reply timeouts, as an unpipelined one does.
+    pub fn finish_move_late(&mut self, pending: &PendingCall) -> Result<Feedback, ControllerError> {
+        let deadline = (pending.sent_at + self.config.reply_timeout)
+            .max(self.clock.now() + self.config.reply_timeout);
         match self.finish_by(pending, deadline)? {
             Reply::Position(fb) => Ok(fb),
             reply => Err(ControllerError::UnexpectedReply {

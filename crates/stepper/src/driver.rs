@@ -220,8 +220,6 @@ pub struct NativeDriver<T: Transport> {
     pipelined: bool,
     /// Pipelined: the answer to the frame before the last, read by the last `send_tick`.
     previous: TickReply,
-    /// Pipelined: how long an answer not there yet is waited for (None: one reply timeout).
-    late_wait: Option<Duration>,
 }
 
 impl<T: Transport> NativeDriver<T> {
@@ -233,7 +231,6 @@ impl<T: Transport> NativeDriver<T> {
             expected_name: None,
             pipelined: false,
             previous: TickReply::Pending,
-            late_wait: None,
         }
     }
 
@@ -243,20 +240,12 @@ impl<T: Transport> NativeDriver<T> {
     /// waiting. The tick then never waits on the round trip, at the price of feedback one
     /// tick older (the answer to frame n-1 reports where the axes were when it arrived, about
     /// the target of frame n-2) and a limit switch seen a tick later. An answer not there yet is
-    /// waited for up to one reply timeout (or [`NativeDriver::late_answer_wait`]) before it is
-    /// retransmitted ([`Controller::finish_move_late`]); a missing one is retransmitted,
-    /// counted and turned into a fault as in the unpipelined exchange. Every
+    /// waited for up to one reply timeout before it is retransmitted
+    /// ([`Controller::finish_move_late`]); a missing one is retransmitted, counted and turned
+    /// into a fault as in the unpipelined exchange. Every
     /// other call drops the frame in flight (its late answer is discarded as stale).
     pub fn pipelined(mut self, on: bool) -> Self {
         self.pipelined = on;
-        self
-    }
-
-    /// Pipelined: how long a tick waits for an answer that is not there yet before it is
-    /// retransmitted (or, with no retries, counted as missed; its late arrival is then
-    /// discarded as stale). A wait as long as the tick makes the next tick late by it.
-    pub fn late_answer_wait(mut self, wait: Duration) -> Self {
-        self.late_wait = Some(wait);
         self
     }
 
@@ -267,8 +256,7 @@ impl<T: Transport> NativeDriver<T> {
             return Ok(TickReply::Pending);
         };
         let answer = if self.pipelined {
-            let wait = (self.late_wait).unwrap_or(self.controller.config().reply_timeout);
-            self.controller.finish_move_late(&sent, wait)
+            self.controller.finish_move_late(&sent)
         } else {
             self.controller.finish_move(&sent)
         };

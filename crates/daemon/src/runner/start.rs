@@ -118,8 +118,7 @@ pub fn open_drivers(
         drivers.push(Box::new(
             NativeDriver::new(Controller::with_clock(t, l.link, clock.clone()))
                 .expecting_name(name)
-                .pipelined(l.pipeline)
-                .late_answer_wait(l.late_wait(setup.period)),
+                .pipelined(l.pipeline),
         ));
     }
     let [a, b]: [Box<dyn Driver + Send>; 2] = match drivers.try_into() {
