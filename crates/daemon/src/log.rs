@@ -661,10 +661,8 @@ impl Writer {
             .profile(MCAP_PROFILE)
             .library(format!("platformd {}", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
-            // On the logger's own thread: zstd's worker threads (one per CPU by default) are
-            // started unnamed at nice 0, outside `realtime::lower_helpers`, and a chunk's
-            // compression (about 3 ms every 0.3 s at 1 kHz) on them held the tick thread's
-            // wake-up back by as long (`perf sched timehist`, docs/PERFORMANCE.md).
+            // On this thread: zstd's own workers ran unnamed at the tick's nice and held its
+            // wake-up back by a chunk's 3 ms (docs/PERFORMANCE.md).
             .compression_threads(0)
             .disable_seeking(true)
             .create(out)

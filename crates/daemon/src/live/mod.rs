@@ -230,16 +230,11 @@ impl std::fmt::Debug for Live {
 
 impl Live {
     /// Starts the server on `addr` with one channel per topic of [`Topic::ALL`] and of
-    /// `optional` (the topics this run's setup will write beside them: a sensor's, a
-    /// terminal's, a campaign's, a polled controller's) and the live thread; returns it and
-    /// the tap to give the logger. Log times are `start_unix_ns` plus each record's time since
-    /// the start, as in the log.
-    ///
-    /// Every channel is there before the server takes a client: the Foxglove SDK (0.30.3)
-    /// sends a new channel's advertise to a connected client before it adds the channel to
-    /// that client's table, so a client that subscribes at once can be answered "Unknown
-    /// channel ID" and get nothing. A topic not foreseen still gets its channel with its first
-    /// message, as the log adds it, at that risk.
+    /// `optional` (those this run will write too) and the live thread; returns it and the tap
+    /// to give the logger. Log times are `start_unix_ns` plus each record's time since the
+    /// start. The channels exist before a client connects: the Foxglove SDK (0.30.3) sends a
+    /// later channel's advertise before it can take a subscription to it ("Unknown channel
+    /// ID"). A topic not foreseen still gets its channel with its first message.
     pub fn start(
         addr: SocketAddr,
         start_unix_ns: u64,
