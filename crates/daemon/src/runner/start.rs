@@ -551,11 +551,9 @@ fn optional_topics(
     if config.rig.sensor.is_some() {
         topics.push(Topic::PlatformMeasured);
     }
+    // Under --simulate every controller is a native virtual one.
     for c in format::axes::ControllerId::ALL {
-        if matches!(
-            setup.links[c].driver,
-            crate::controllers::DriverConfig::Grbl(_)
-        ) {
+        if !opts.simulate && setup.links[c].driver.grbl().is_some() {
             topics.push(Topic::controller_status(c));
         }
     }
