@@ -113,6 +113,13 @@ pub fn refusals_within_bound(errors: u64, parsed: u64, what: &str) {
     }
 }
 
+/// `port` with close-on-exec set: serialport opens both ends of a pty pair without it, so a
+/// firmware started afterwards inherited the test's end and held its own line open, and a test
+/// that died never hung it up. The clone has the flag (`F_DUPFD_CLOEXEC`); the original goes.
+pub fn close_on_exec(port: TTYPort) -> TTYPort {
+    port.try_clone_native().expect("clone the pty end")
+}
+
 /// One running firmware; killed and reaped on drop.
 struct Sim {
     child: Child,
@@ -126,11 +133,7 @@ impl Sim {
         let (master, child) = {
             let _pty = pty_lock();
             let (master, slave) = TTYPort::pair().expect("pty pair");
-            // serialport opens the master without close-on-exec, so the firmware inherited it
-            // and held its own line open: a host that died never hung it up. A clone has the
-            // flag (F_DUPFD_CLOEXEC); the original goes.
-            let (master, original) = (master.try_clone_native().expect("clone master"), master);
-            drop(original);
+            let master = close_on_exec(master);
             let path = slave.name().expect("slave has a name");
             // Open the slave by path (std opens it close-on-exec) and close serialport's own
             // descriptor, so that the master sees a hang-up when the firmware dies.

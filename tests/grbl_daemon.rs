@@ -37,10 +37,7 @@ impl Board {
         let dir = temp_dir(name);
         let _pty = pty_lock();
         let (master, slave) = TTYPort::pair().expect("pty pair");
-        // serialport opens the slave without close-on-exec: the firmware would inherit it and
-        // keep its own line open after the test died (a clone has the flag; tests/grbl.rs).
-        let (mut slave, original) = (slave.try_clone_native().expect("clone slave"), slave);
-        drop(original);
+        let mut slave = crate::close_on_exec(slave);
         let path = slave.name().expect("slave path");
         daemon_port_settings(&path, &mut slave);
         let master = owned(master);
